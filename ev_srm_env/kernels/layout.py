@@ -1,0 +1,117 @@
+"""Index layout of the flat float64 arrays the plant kernel reads and writes.
+
+The kernels take plain arrays so that one compiled function serves every preset and, later, a batch
+of vehicles with different parameters. These constants are compile-time constants (numba freezes
+module globals), which is what they are: a layout, not a setting.
+
+State ``x`` (length ``X_PSI + 2·q``), per vehicle
+    X_THETA   rotor position within one rotor pole pitch, 0 = phase 0 unaligned (rad)
+    X_OMEGA   motor speed ω_m (rad/s)
+    X_TWIST   shaft twist ∫(ω_m − ω_l) dt of eq 9 (rad)
+    X_V       vehicle velocity V_XT (m/s)
+    X_DIST    distance travelled s (m), signed
+    X_TIME    simulated time (s)
+    X_PSI+k   flux linkage of phase k (Wb), k = 0 … q−1
+    X_PSI+q+k converter mode of phase k (MODE_* in :mod:`ev_srm_env.kernels.converter`)
+
+Command ``c`` (held for one control period)
+    C_THETA_ON   turn-on angle (rad), relative to each phase's unaligned position
+    C_THETA_OFF  turn-off angle (rad), C_THETA_ON < C_THETA_OFF < C_THETA_ON + period
+    C_I_REF      hysteresis current reference (A), ≥ 0
+    C_F_LOAD     extra load force on the vehicle (N), ≥ 0, opposing motion like a brake
+    C_GRADE      road grade φ (rad), positive uphill
+    C_OFFSET     angle shift added to the position the converter sees (rad), a sensor offset
+
+Outputs ``y`` (accumulated over one call)
+    Y_T_MEAN, Y_T_MIN, Y_T_MAX, Y_T_STD  electromagnetic torque statistics (N·m)
+    Y_I_RMS      RMS phase current, mean square over all phases (A)
+    Y_I_PEAK     peak phase current (A)
+    Y_E_DC       net energy drawn from the DC link (J), negative when regenerating
+    Y_E_CU       copper loss (J)
+    Y_E_EM       electromagnetic work ∫T_e·ω_m dt (J)
+    Y_E_LOSS     mechanical dissipation: rotor and coupling friction, shaft damping, axle drag,
+                 rolling resistance, aerodynamic drag, extra load (J)
+    Y_E_GRADE    work against gravity ∫m·g·sin φ·V dt (J)
+    Y_DIST       distance travelled during the call (m), signed
+    Y_V_MEAN     mean vehicle velocity (m/s)
+    Y_OMEGA_MEAN mean motor speed (rad/s)
+    Y_OVERFLOW   sub-steps in which a phase flux exceeded the current table (linear extrapolation)
+
+Trace row (every ``trace_every`` sub-steps): time, θ, ω_m, V, T_e, then i_k (A) and u_k (V).
+"""
+
+X_THETA = 0
+X_OMEGA = 1
+X_TWIST = 2
+X_V = 3
+X_DIST = 4
+X_TIME = 5
+X_PSI = 6
+
+C_THETA_ON = 0
+C_THETA_OFF = 1
+C_I_REF = 2
+C_F_LOAD = 3
+C_GRADE = 4
+C_OFFSET = 5
+N_CMD = 6
+
+# Packed parameter vector (see ev_srm_env.plant.pack_params)
+P_PHASES = 0
+P_PERIOD = 1
+P_STROKE = 2
+P_R_S = 3
+P_J_M = 4
+P_B_M = 5
+P_U_DC = 6
+P_HALF_BAND = 7
+P_CHOP_LEVEL = 8
+P_GEAR = 9
+P_K_C = 10
+P_K_SH = 11
+P_D_SH = 12
+P_MASS = 13
+P_K_M = 14
+P_R_WHEEL = 15
+P_B_A = 16
+P_C_0 = 17
+P_C_1 = 18
+P_AERO = 19
+P_V_WIND = 20
+P_G = 21
+P_MECH_EVERY = 22
+N_PARAMS = 23
+
+Y_T_MEAN = 0
+Y_T_MIN = 1
+Y_T_MAX = 2
+Y_T_STD = 3
+Y_I_RMS = 4
+Y_I_PEAK = 5
+Y_E_DC = 6
+Y_E_CU = 7
+Y_E_EM = 8
+Y_E_LOSS = 9
+Y_E_GRADE = 10
+Y_DIST = 11
+Y_V_MEAN = 12
+Y_OMEGA_MEAN = 13
+Y_OVERFLOW = 14
+N_OUT = 15
+
+TR_TIME = 0
+TR_THETA = 1
+TR_OMEGA = 2
+TR_V = 3
+TR_T_E = 4
+TR_PHASE = 5
+
+
+def state_size(phases: int) -> int:
+    """Length of the state vector of a ``phases``-phase machine."""
+    return X_PSI + 2 * phases
+
+
+def trace_width(phases: int) -> int:
+    """Columns of a trace row of a ``phases``-phase machine."""
+    return TR_PHASE + 2 * phases

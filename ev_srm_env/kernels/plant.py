@@ -1,0 +1,273 @@
+"""``step_plant``: the SRM drive train and vehicle advanced by many sub-steps in one call.
+
+Per sub-step of ``dt`` and per phase k (paper section 2.3):
+
+* phase angle θ_k = θ − k·stroke within one rotor pole pitch (θ = 0 unaligned);
+* current i_k = i(θ_k, ψ_k) from the current table (the inverse of the flux-angle-current table);
+* converter: hysteresis current control in the window [θ_on, θ_off) of the angle the converter
+  sees (θ_k + offset), −V_dc after it until the flux is zero (:mod:`.converter`);
+* flux dψ_k/dt = u_k − R·i_k, eq 12, clamped at zero (the diodes block reverse current);
+* torque T_e = Σ_k T(θ_k, i_k), eq 13, from the torque-angle-current table.
+
+Mechanics: rotor J·dω_m/dt = T_e − T_sh − B·ω_m (eq 14, the shaft torque as the load), θ from eq 15;
+shaft torque from eq 9 with load-end speed ω_l = GR·V/r (eq 11); wheel torque from eq 10 and
+tractive force F_TR = T_TR/r (eq 5); vehicle eq 1/6 with the road load of eqs 2–4
+(:mod:`.vehicle`).
+
+Integration is explicit Euler and multi-rate: the fluxes every sub-step ``dt`` (the hysteresis band
+needs it), the mechanical states every ``SimParams.mech_every`` sub-steps with the mean
+electromagnetic torque of those sub-steps (the mechanics is three orders of magnitude slower:
+the shaft mode is 100 Hz), θ advancing every sub-step at the held ω_m. The energy accounting is
+exact for this scheme: the work ∫T_e·ω_m dt is summed as the mechanics sees it. A call ends with
+a full mechanical update, so a call of n_sub sub-steps is self-contained; n_sub a multiple of
+mech_every makes the split of a run into calls irrelevant.
+
+Speed: the current look-up is written as i = α + β·ψ within a cached table cell, so the flux
+update is one multiply-add on its loop-carried chain; phases with no flux outside their window are
+skipped. No allocation inside the loop.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .converter import MODE_IDLE, update_hysteresis
+from .drivetrain import coupling_torque, shaft_torque
+from .layout import (
+    C_F_LOAD, C_GRADE, C_I_REF, C_OFFSET, C_THETA_OFF, C_THETA_ON, P_AERO, P_B_A, P_B_M,
+    P_C_0, P_C_1, P_CHOP_LEVEL, P_D_SH, P_G, P_GEAR, P_HALF_BAND, P_J_M, P_K_C, P_K_M, P_K_SH,
+    P_MASS, P_MECH_EVERY, P_PERIOD, P_PHASES, P_R_S, P_R_WHEEL, P_STROKE, P_U_DC, P_V_WIND, TR_OMEGA, TR_PHASE,
+    TR_T_E, TR_THETA, TR_TIME, TR_V, X_DIST, X_OMEGA, X_PSI, X_THETA, X_TIME, X_TWIST, X_V,
+    Y_DIST, Y_E_CU, Y_E_DC, Y_E_EM, Y_E_GRADE, Y_E_LOSS, Y_I_PEAK, Y_I_RMS, Y_OMEGA_MEAN,
+    Y_OVERFLOW, Y_T_MAX, Y_T_MEAN, Y_T_MIN, Y_T_STD, Y_V_MEAN,
+)
+from .magnetics import angle_cell, current_affine, flux_cell, lookup
+from .vehicle import advance_velocity, road_load
+
+
+@njit(cache=True)
+def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every):
+    """Advance the plant state ``x`` in place by ``n_sub`` sub-steps of ``dt`` (s).
+
+    Arguments (layouts in :mod:`ev_srm_env.kernels.layout`):
+
+    * ``x`` state (rad, rad/s, rad, m/s, m, s, Wb per phase, mode per phase), updated in place;
+    * ``c`` commands held for the call: θ_on, θ_off (rad), i_ref (A), extra load (N), grade (rad),
+      angle offset (rad);
+    * ``p`` packed parameters (SI);
+    * ``i_table`` current i(θ, ψ) (A), ``t_table`` torque T(θ, i) (N·m), rows over one period;
+    * ``grid`` [1/Δθ (1/rad), 1/Δψ (1/Wb), 1/Δi (1/A), ψ_max of the current table (Wb)];
+    * ``y`` outputs, overwritten with the accumulations over this call (J, N·m, A, m, m/s);
+    * ``trace`` (rows × 5+2q) filled every ``trace_every`` ≥ 1 sub-steps while rows last
+      (pass zero rows for none).
+
+    Returns the number of trace rows written.
+    """
+    q = int(p[P_PHASES])
+    period = p[P_PERIOD]
+    stroke = p[P_STROKE]
+    r_s = p[P_R_S]
+    j_m = p[P_J_M]
+    b_m = p[P_B_M]
+    u_dc = p[P_U_DC]
+    half_band = p[P_HALF_BAND]
+    chop_level = p[P_CHOP_LEVEL]
+    gear = p[P_GEAR]
+    k_c = p[P_K_C]
+    k_sh = p[P_K_SH]
+    d_sh = p[P_D_SH]
+    mass = p[P_MASS]
+    r_wheel = p[P_R_WHEEL]
+    c_0 = p[P_C_0]
+    c_1 = p[P_C_1]
+    aero = p[P_AERO]
+    v_wind = p[P_V_WIND]
+    m_g = mass * p[P_G]
+    m_every = int(p[P_MECH_EVERY])
+    # constant factors, hoisted: no division or sine inside the loop
+    axle = p[P_B_A] / (r_wheel * r_wheel)
+    gear_over_r = gear / r_wheel
+    inv_r = 1.0 / r_wheel
+    r_dt = r_s * dt
+
+    inv_d_theta = grid[0]
+    inv_d_psi = grid[1]
+    inv_d_i = grid[2]
+    psi_max = grid[3]
+    n_theta = i_table.shape[0] - 1
+    n_psi = i_table.shape[1] - 1
+
+    i_ref = c[C_I_REF]
+    f_load = c[C_F_LOAD]
+    f_grade = m_g * math.sin(c[C_GRADE])
+    width = c[C_THETA_OFF] - c[C_THETA_ON]
+    # The converter sees θ_k + offset: the window [θ_on, θ_off) of the seen angle is
+    # [θ_on − offset, θ_off − offset) of the true one, wrapped into [0, period).
+    win_start = c[C_THETA_ON] - c[C_OFFSET]
+    win_start -= period * math.floor(win_start / period)
+
+    theta = x[X_THETA]
+    omega_m = x[X_OMEGA]
+    twist = x[X_TWIST]
+    v = x[X_V]
+    dist = x[X_DIST]
+    time = x[X_TIME]
+    dist0 = dist
+    k_cell = np.zeros(q, np.uint64)  # cached flux column per phase (any start is valid)
+    modes = np.empty(q, np.int64)  # converter modes, integers for the call (floats in x)
+    for k in range(q):
+        modes[k] = int(x[X_PSI + q + k])
+
+    sum_t = 0.0
+    sum_t2 = 0.0
+    t_min = math.inf
+    t_max = -math.inf
+    sum_i2 = 0.0
+    i_peak = 0.0
+    e_dc = 0.0
+    e_cu = 0.0
+    e_em = 0.0
+    e_loss = 0.0
+    e_grade = 0.0
+    sum_v = 0.0
+    sum_omega = 0.0
+    n_over = 0
+    n_rows = trace.shape[0]
+    n_rec = 0
+    countdown = 0
+    blk_t = 0.0
+    blk_n = 0
+
+    for n in range(n_sub):
+        rec = False
+        if n_rec < n_rows:
+            if countdown == 0:
+                rec = True
+                countdown = trace_every
+            countdown -= 1
+        t_e = 0.0
+        over = False
+        for k in range(q):
+            th = theta - k * stroke
+            if th < 0.0:
+                th += period
+            d = th - win_start
+            if d < 0.0:
+                d += period
+            in_win = d < width
+            psi = x[X_PSI + k]
+            if psi <= 0.0 and not in_win:
+                modes[k] = MODE_IDLE
+                if rec:
+                    trace[n_rec, TR_PHASE + k] = 0.0
+                    trace[n_rec, TR_PHASE + q + k] = 0.0
+                continue
+            j, w_th = angle_cell(th, inv_d_theta, n_theta)
+            x_psi = psi * inv_d_psi
+            kk = flux_cell(x_psi, k_cell[k], n_psi)
+            k_cell[k] = kk
+            alpha, beta = current_affine(i_table, j, w_th, kk, inv_d_psi)
+            i_ph = alpha + beta * psi
+            if i_ph < 0.0:
+                i_ph = 0.0
+            if psi > psi_max:
+                over = True
+            mode, s = update_hysteresis(modes[k], i_ph, i_ref, half_band, in_win, chop_level)
+            u = s * u_dc
+            # eq 12, ψ += (u − R·i)·dt with i = α + β·ψ: one multiply-add on the flux's chain
+            psi_new = psi * (1.0 - beta * r_dt) + (u - r_s * alpha) * dt
+            h = dt
+            if psi_new < 0.0:
+                # the flux reaches zero within the sub-step: the diode stops conducting there
+                h = dt * psi / (psi - psi_new)
+                psi_new = 0.0
+                if not in_win:
+                    mode = MODE_IDLE
+            x[X_PSI + k] = psi_new
+            modes[k] = mode
+            e_dc += u * i_ph * h
+            e_cu += r_s * i_ph * i_ph * h
+            t_e += lookup(t_table, j, w_th, i_ph, inv_d_i)
+            sum_i2 += i_ph * i_ph
+            if i_ph > i_peak:
+                i_peak = i_ph
+            if rec:
+                trace[n_rec, TR_PHASE + k] = i_ph
+                trace[n_rec, TR_PHASE + q + k] = u
+        if over:
+            n_over += 1
+        if rec:
+            trace[n_rec, TR_TIME] = time + blk_n * dt
+            trace[n_rec, TR_THETA] = theta
+            trace[n_rec, TR_OMEGA] = omega_m
+            trace[n_rec, TR_V] = v
+            trace[n_rec, TR_T_E] = t_e
+            n_rec += 1
+        sum_t += t_e
+        sum_t2 += t_e * t_e
+        if t_e < t_min:
+            t_min = t_e
+        if t_e > t_max:
+            t_max = t_e
+        theta += omega_m * dt  # eq 15 at the held speed
+        if theta >= period:
+            theta -= period
+        elif theta < 0.0:
+            theta += period
+        blk_t += t_e
+        blk_n += 1
+        if blk_n < m_every and n < n_sub - 1:
+            continue
+
+        # mechanics over the block of blk_n sub-steps: eqs 9–11, 14, 1–6
+        h_m = blk_n * dt
+        t_bar = blk_t / blk_n
+        omega_l = gear_over_r * v
+        slip = omega_m - omega_l
+        t_sh = shaft_torque(twist, omega_m, omega_l, k_sh, d_sh)
+        f_tr = coupling_torque(t_sh, omega_l, gear, k_c) * inv_r
+        f_smooth, f_coulomb = road_load(v, f_grade, f_load, m_g, axle, c_0, c_1, aero, v_wind)
+        v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb,
+                                       h_m / (p[P_K_M] * mass))
+        e_em += t_bar * omega_m * h_m
+        e_loss += ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
+                   + (f_smooth - f_grade - f_fr) * v) * h_m
+        e_grade += f_grade * v * h_m
+        sum_v += v * blk_n
+        sum_omega += omega_m * blk_n
+        omega_m += (t_bar - t_sh - b_m * omega_m) * h_m / j_m
+        twist += slip * h_m
+        dist += v * h_m
+        v = v_new
+        time += h_m
+        blk_t = 0.0
+        blk_n = 0
+
+    for k in range(q):
+        x[X_PSI + q + k] = modes[k]
+    x[X_THETA] = theta
+    x[X_OMEGA] = omega_m
+    x[X_TWIST] = twist
+    x[X_V] = v
+    x[X_DIST] = dist
+    x[X_TIME] = time
+
+    inv_n = 1.0 / max(n_sub, 1)
+    mean_t = sum_t * inv_n
+    y[Y_T_MEAN] = mean_t
+    y[Y_T_MIN] = t_min if n_sub > 0 else 0.0
+    y[Y_T_MAX] = t_max if n_sub > 0 else 0.0
+    y[Y_T_STD] = math.sqrt(max(sum_t2 * inv_n - mean_t * mean_t, 0.0))
+    y[Y_I_RMS] = math.sqrt(sum_i2 * inv_n / q)
+    y[Y_I_PEAK] = i_peak
+    y[Y_E_DC] = e_dc
+    y[Y_E_CU] = e_cu
+    y[Y_E_EM] = e_em
+    y[Y_E_LOSS] = e_loss
+    y[Y_E_GRADE] = e_grade
+    y[Y_DIST] = dist - dist0
+    y[Y_V_MEAN] = sum_v * inv_n
+    y[Y_OMEGA_MEAN] = sum_omega * inv_n
+    y[Y_OVERFLOW] = n_over
+    return n_rec
