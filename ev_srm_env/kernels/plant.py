@@ -126,7 +126,6 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     sum_i2 = 0.0
     i_peak = 0.0
     e_dc = 0.0
-    e_cu = 0.0
     e_em = 0.0
     e_loss = 0.0
     e_grade = 0.0
@@ -187,7 +186,6 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
             x[X_PSI + k] = psi_new
             modes[k] = mode
             e_dc += u * i_ph * h
-            e_cu += r_s * i_ph * i_ph * h
             t_e += lookup(t_table, j, w_th, i_ph, inv_d_i)
             sum_i2 += i_ph * i_ph
             if i_ph > i_peak:
@@ -262,7 +260,8 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     y[Y_I_RMS] = math.sqrt(sum_i2 * inv_n / q)
     y[Y_I_PEAK] = i_peak
     y[Y_E_DC] = e_dc
-    y[Y_E_CU] = e_cu
+    # copper loss R·Σi²·dt: the one sub-step a tail ends in carries a vanishing current
+    y[Y_E_CU] = r_s * sum_i2 * dt
     y[Y_E_EM] = e_em
     y[Y_E_LOSS] = e_loss
     y[Y_E_GRADE] = e_grade
