@@ -1,0 +1,26 @@
+"""ev-srm-env: an electric vehicle driven by a switched reluctance motor, as a simulation for
+reinforcement learning.
+
+The physics core is the compiled plant (:mod:`ev_srm_env.kernels`) of the paper in
+``shared/paper.md``: a 4-phase 8/6 SRM with nonlinear flux and torque tables, an asymmetric
+half-bridge with hysteresis current control, the shaft and gear coupling, and the longitudinal
+vehicle dynamics. :class:`~ev_srm_env.plant.Plant` drives it from Python.
+"""
+
+from .magnetics import MagneticTables, tables_from_file, tables_from_motor
+from .params import PRESETS, PlantParams, get_preset, paper_1hp_8_6
+from .plant import PeriodResult, Plant
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "PRESETS",
+    "MagneticTables",
+    "PeriodResult",
+    "Plant",
+    "PlantParams",
+    "get_preset",
+    "paper_1hp_8_6",
+    "tables_from_file",
+    "tables_from_motor",
+]

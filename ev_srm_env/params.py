@@ -32,7 +32,8 @@ topologies on the same vehicle; they are not calibrated to hardware.
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 
 def _require(ok: bool, name: str, rule: str, value: float) -> None:
@@ -42,7 +43,7 @@ def _require(ok: bool, name: str, rule: str, value: float) -> None:
 
 def _check_finite(obj: NamedTuple) -> None:
     cls = type(obj).__name__
-    for field, value in zip(obj._fields, obj):
+    for field, value in zip(obj._fields, obj, strict=True):
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise ValueError(f"{cls}.{field} must be a real number, got {value!r}")
         if not math.isfinite(value):
@@ -78,7 +79,8 @@ def shaft_for_mode(f_n: float, zeta: float, j_motor: float, j_load: float) -> tu
 # The paper's drivetrain: eq 8 with 600 rpm, 0.6 m/s, r = 0.1 m; shaft mode 100 Hz, ζ = 0.7 between
 # the 1 HP motor (J = 0.004 kg·m²) and the 50 kg vehicle (K_m = 1.1) referred to the motor shaft.
 _PAPER_GEAR = gear_ratio_eq8(600.0, 0.6, 0.1)
-_PAPER_K_SH, _PAPER_D_SH = shaft_for_mode(100.0, 0.7, 0.004, 1.1 * 50.0 * 0.1 ** 2 / _PAPER_GEAR ** 2)
+_PAPER_K_SH, _PAPER_D_SH = shaft_for_mode(100.0, 0.7, 0.004,
+                                          1.1 * 50.0 * 0.1 ** 2 / _PAPER_GEAR ** 2)
 
 
 class MotorParams(NamedTuple):
@@ -126,7 +128,7 @@ class MotorParams(NamedTuple):
         """Angle between consecutive phases, 2π/(N_r·q) (rad): 15° for an 8/6 machine."""
         return self.period / self.phases
 
-    def check(self) -> "MotorParams":
+    def check(self) -> MotorParams:
         _check_finite(self)
         n = "MotorParams."
         _require(_is_integral(self.phases) and self.phases >= 2, n + "phases", "an integer ≥ 2",
@@ -161,7 +163,7 @@ class ConverterParams(NamedTuple):
     soft_chopping: float = 0.0
     """0: hard chopping (−V_dc in the off state); 1: soft chopping (0 V, freewheel)."""
 
-    def check(self) -> "ConverterParams":
+    def check(self) -> ConverterParams:
         _check_finite(self)
         n = "ConverterParams."
         _require(self.u_dc > 0, n + "u_dc", "> 0 V", self.u_dc)
@@ -185,7 +187,7 @@ class DrivetrainParams(NamedTuple):
     d_sh: float = _PAPER_D_SH
     """Shaft damping D_sh (N·m·s/rad), eq 9: damping ratio 0.7 of that mode (≈ 1.96)."""
 
-    def check(self) -> "DrivetrainParams":
+    def check(self) -> DrivetrainParams:
         _check_finite(self)
         n = "DrivetrainParams."
         _require(self.gear_ratio > 0, n + "gear_ratio", "> 0", self.gear_ratio)
@@ -225,7 +227,7 @@ class VehicleParams(NamedTuple):
     g: float = 9.81
     """Gravitational acceleration (m/s²)."""
 
-    def check(self) -> "VehicleParams":
+    def check(self) -> VehicleParams:
         _check_finite(self)
         n = "VehicleParams."
         _require(self.mass > 0, n + "mass", "> 0 kg", self.mass)
@@ -255,7 +257,7 @@ class SimParams(NamedTuple):
     current_span: float = 1.5
     """The flux grid reaches the aligned flux at ``current_span × i_max`` (-)."""
 
-    def check(self) -> "SimParams":
+    def check(self) -> SimParams:
         _check_finite(self)
         n = "SimParams."
         _require(0 < self.dt <= 1e-4, n + "dt", "in (0, 1e-4] s", self.dt)
@@ -278,10 +280,10 @@ class PlantParams(NamedTuple):
     vehicle: VehicleParams = VehicleParams()
     sim: SimParams = SimParams()
 
-    def check(self) -> "PlantParams":
+    def check(self) -> PlantParams:
         """Check every field and the numerical resolution of the hysteresis band."""
         for sub, cls in zip(self, (MotorParams, ConverterParams, DrivetrainParams, VehicleParams,
-                                   SimParams)):
+                                   SimParams), strict=True):
             if not isinstance(sub, cls):
                 raise ValueError(f"PlantParams field must be a {cls.__name__}, got {sub!r}")
             sub.check()

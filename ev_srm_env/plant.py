@@ -105,8 +105,9 @@ class Plant:
         self.params = (paper_1hp_8_6() if params is None else params).check()
         self.tables = tables_from_motor(self.params) if tables is None else tables
         if abs(self.tables.period - self.params.motor.period) > 1e-9:
-            raise ValueError(f"tables cover a period of {math.degrees(self.tables.period):.6g} deg"
-                             f" but the motor's is {math.degrees(self.params.motor.period):.6g} deg")
+            raise ValueError(
+                f"tables cover a period of {math.degrees(self.tables.period):.6g} deg but the "
+                f"motor's is {math.degrees(self.params.motor.period):.6g} deg")
         self.phases = int(self.params.motor.phases)
         self.dt = float(self.params.sim.dt)
         self.p = pack_params(self.params)
@@ -130,15 +131,19 @@ class Plant:
 
     def step(self, theta_on: float, theta_off: float, i_ref: float, n_sub: int, *,
              f_load: float = 0.0, grade: float = 0.0, offset: float = 0.0,
-             trace_every: int = 0) -> tuple[PeriodResult, np.ndarray | None]:
+             hold_speed: bool = False, trace_every: int = 0
+             ) -> tuple[PeriodResult, np.ndarray | None]:
         """Advance ``n_sub`` sub-steps with the commands held: turn-on and turn-off angles (rad,
         relative to each phase's unaligned position), current reference (A), extra load force (N,
-        opposing motion), grade (rad) and converter angle offset (rad).
+        opposing motion), grade (rad) and converter angle offset (rad). ``hold_speed`` runs a
+        dynamometer test: the speeds stay as they are, the rotor turns at ω_m, and ``e_em`` is the
+        work delivered to the dynamometer (the mechanical losses are then not accumulated).
 
         With ``trace_every`` = m > 0 also returns every m-th sub-step as rows of
         time, θ, ω_m, V, T_e, i_k, u_k (layout ``TR_*``); otherwise ``None``.
         """
         self._set_commands(theta_on, theta_off, i_ref, f_load, grade, offset)
+        self.cmd[L.C_HOLD] = 1.0 if hold_speed else 0.0
         n_sub = _positive_int(n_sub, "n_sub")
         every = _positive_int(trace_every, "trace_every") if trace_every else 1
         trace = (np.zeros((-(-n_sub // every), L.trace_width(self.phases))) if trace_every
@@ -159,7 +164,8 @@ class Plant:
             raise ValueError(f"theta_off − theta_on must be in (0, {period:.6g}) rad (one period),"
                              f" got theta_on = {theta_on!r}, theta_off = {theta_off!r}")
         if not 0.0 <= i_ref <= i_max:
-            raise ValueError(f"i_ref must be in [0, {i_max}] A (the converter limit), got {i_ref!r}")
+            raise ValueError(
+                f"i_ref must be in [0, {i_max}] A (the converter limit), got {i_ref!r}")
         if f_load < 0.0:
             raise ValueError(f"f_load must be ≥ 0 N (it opposes motion), got {f_load!r}")
         if not abs(grade) < 0.5 * math.pi:
@@ -202,7 +208,7 @@ class Plant:
         s = self.state
         kinetic = 0.5 * m.j_m * s[L.X_OMEGA] ** 2 + 0.5 * veh.k_m * veh.mass * s[L.X_V] ** 2
         magnetic = sum(field_energy(self.tables, th, psi)
-                       for th, psi in zip(self.phase_angles(), self.psi))
+                       for th, psi in zip(self.phase_angles(), self.psi, strict=True))
         return StoredEnergy(float(kinetic), float(0.5 * d.k_sh * s[L.X_TWIST] ** 2),
                             float(magnetic))
 

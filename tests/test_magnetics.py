@@ -23,7 +23,7 @@ def _exact_current(theta, psi, motor):
 def _table_at(table, tables, theta, y, inv_dy):
     g = tables.grid()
     out = np.empty(theta.size)
-    for n, (th, yy) in enumerate(zip(theta, y)):
+    for n, (th, yy) in enumerate(zip(theta, y, strict=True)):
         j, w = angle_cell(float(th), g[0], tables.n_theta)
         out[n] = lookup(table, j, w, float(yy), inv_dy)
     return out

@@ -2,11 +2,11 @@ import math
 
 import numpy as np
 import pytest
+from reference_plant import ReferencePlant
 
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.params import get_preset
 from ev_srm_env.plant import Plant
-from reference_plant import ReferencePlant
 
 DEG = math.pi / 180
 
@@ -76,7 +76,8 @@ def test_coast_down_matches_an_independent_integration_of_eq6(params, plant):
 
     def accel(speed):
         viscous = (v.b_a / v.r_wheel ** 2 + (m.b_m + d.k_coupling) * gr2) * speed
-        return -(viscous + v.mass * v.g * (v.c_0 + v.c_1 * speed ** 2) + aero * speed ** 2) / mass_eq
+        rolling = v.mass * v.g * (v.c_0 + v.c_1 * speed ** 2)
+        return -(viscous + rolling + aero * speed ** 2) / mass_eq
 
     plant.reset(v=0.6)
     speed, h = 0.6, 1e-4
@@ -128,7 +129,7 @@ def _chopping_intervals(trace, params, k, theta_on, theta_off, i_ref):
     upper = i_k >= i_ref + 0.5 * conv.band
     chopping = np.zeros_like(inside)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(int), [0]])))
-    for start, end in zip(edges[::2], edges[1::2]):
+    for start, end in zip(edges[::2], edges[1::2], strict=True):
         first = np.flatnonzero(upper[start:end])
         if first.size:
             chopping[start + first[0]:end] = True
@@ -249,3 +250,16 @@ def test_other_topologies_accelerate(name):
     half = p.motor.theta_aligned
     _run(plant, 0.3, 0.05 * half, 0.8 * half, 5.0)
     assert plant.v > 0.05
+
+
+def test_held_speed_keeps_the_mechanics_and_balances_the_electrical_energy(plant):
+    """Dynamometer test: speeds do not change; DC-link energy = copper loss + work delivered to
+    the dynamometer + Δ magnetic energy."""
+    plant.reset(v=0.2)
+    omega, before = plant.omega_m, plant.energy()
+    res, _ = plant.step(-5 * DEG, 25 * DEG, 4.0, 20000, hold_speed=True)
+    assert plant.v == 0.2 and plant.omega_m == omega
+    assert res.e_em > 0.0 and res.e_loss == 0.0
+    d_magnetic = plant.energy().magnetic - before.magnetic
+    assert res.e_cu + res.e_em + d_magnetic == pytest.approx(res.e_dc, rel=5e-3)
+    assert plant.time == pytest.approx(20000 * plant.dt)

@@ -21,6 +21,8 @@ Command ``c`` (held for one control period)
     C_F_LOAD     extra load force on the vehicle (N), ≥ 0, opposing motion like a brake
     C_GRADE      road grade φ (rad), positive uphill
     C_OFFSET     angle shift added to the position the converter sees (rad), a sensor offset
+    C_HOLD       1: speed held, as on a dynamometer: ω_m, V and the shaft twist stay fixed and the
+                 rotor turns at ω_m; the electromagnetic work goes to the dynamometer. 0: free.
 
 Outputs ``y`` (accumulated over one call)
     Y_T_MEAN, Y_T_MIN, Y_T_MAX, Y_T_STD  electromagnetic torque statistics (N·m)
@@ -54,7 +56,8 @@ C_I_REF = 2
 C_F_LOAD = 3
 C_GRADE = 4
 C_OFFSET = 5
-N_CMD = 6
+C_HOLD = 6
+N_CMD = 7
 
 # Packed parameter vector (see ev_srm_env.plant.pack_params)
 P_PHASES = 0

@@ -35,12 +35,64 @@ from numba import njit
 from .converter import MODE_IDLE, update_hysteresis
 from .drivetrain import coupling_torque, shaft_torque
 from .layout import (
-    C_F_LOAD, C_GRADE, C_I_REF, C_OFFSET, C_THETA_OFF, C_THETA_ON, P_AERO, P_B_A, P_B_M,
-    P_C_0, P_C_1, P_CHOP_LEVEL, P_D_SH, P_G, P_GEAR, P_HALF_BAND, P_J_M, P_K_C, P_K_M, P_K_SH,
-    P_MASS, P_MECH_EVERY, P_PERIOD, P_PHASES, P_R_S, P_R_WHEEL, P_STROKE, P_U_DC, P_V_WIND, TR_OMEGA, TR_PHASE,
-    TR_T_E, TR_THETA, TR_TIME, TR_V, X_DIST, X_OMEGA, X_PSI, X_THETA, X_TIME, X_TWIST, X_V,
-    Y_DIST, Y_E_CU, Y_E_DC, Y_E_EM, Y_E_GRADE, Y_E_LOSS, Y_I_PEAK, Y_I_RMS, Y_OMEGA_MEAN,
-    Y_OVERFLOW, Y_T_MAX, Y_T_MEAN, Y_T_MIN, Y_T_STD, Y_V_MEAN,
+    C_F_LOAD,
+    C_GRADE,
+    C_HOLD,
+    C_I_REF,
+    C_OFFSET,
+    C_THETA_OFF,
+    C_THETA_ON,
+    P_AERO,
+    P_B_A,
+    P_B_M,
+    P_C_0,
+    P_C_1,
+    P_CHOP_LEVEL,
+    P_D_SH,
+    P_G,
+    P_GEAR,
+    P_HALF_BAND,
+    P_J_M,
+    P_K_C,
+    P_K_M,
+    P_K_SH,
+    P_MASS,
+    P_MECH_EVERY,
+    P_PERIOD,
+    P_PHASES,
+    P_R_S,
+    P_R_WHEEL,
+    P_STROKE,
+    P_U_DC,
+    P_V_WIND,
+    TR_OMEGA,
+    TR_PHASE,
+    TR_T_E,
+    TR_THETA,
+    TR_TIME,
+    TR_V,
+    X_DIST,
+    X_OMEGA,
+    X_PSI,
+    X_THETA,
+    X_TIME,
+    X_TWIST,
+    X_V,
+    Y_DIST,
+    Y_E_CU,
+    Y_E_DC,
+    Y_E_EM,
+    Y_E_GRADE,
+    Y_E_LOSS,
+    Y_I_PEAK,
+    Y_I_RMS,
+    Y_OMEGA_MEAN,
+    Y_OVERFLOW,
+    Y_T_MAX,
+    Y_T_MEAN,
+    Y_T_MIN,
+    Y_T_STD,
+    Y_V_MEAN,
 )
 from .magnetics import angle_cell, current_affine, flux_cell, lookup
 from .vehicle import advance_velocity, road_load
@@ -54,7 +106,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
 
     * ``x`` state (rad, rad/s, rad, m/s, m, s, Wb per phase, mode per phase), updated in place;
     * ``c`` commands held for the call: θ_on, θ_off (rad), i_ref (A), extra load (N), grade (rad),
-      angle offset (rad);
+      angle offset (rad), hold-speed flag (1 = dynamometer test: mechanics frozen);
     * ``p`` packed parameters (SI);
     * ``i_table`` current i(θ, ψ) (A), ``t_table`` torque T(θ, i) (N·m), rows over one period;
     * ``grid`` [1/Δθ (1/rad), 1/Δψ (1/Wb), 1/Δi (1/A), ψ_max of the current table (Wb)];
@@ -99,6 +151,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     n_psi = i_table.shape[1] - 1
 
     i_ref = c[C_I_REF]
+    hold = c[C_HOLD] != 0.0
     f_load = c[C_F_LOAD]
     f_grade = m_g * math.sin(c[C_GRADE])
     width = c[C_THETA_OFF] - c[C_THETA_ON]
@@ -221,6 +274,15 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         # mechanics over the block of blk_n sub-steps: eqs 9–11, 14, 1–6
         h_m = blk_n * dt
         t_bar = blk_t / blk_n
+        e_em += t_bar * omega_m * h_m
+        sum_v += v * blk_n
+        sum_omega += omega_m * blk_n
+        dist += v * h_m
+        time += h_m
+        blk_t = 0.0
+        blk_n = 0
+        if hold:
+            continue
         omega_l = gear_over_r * v
         slip = omega_m - omega_l
         t_sh = shaft_torque(twist, omega_m, omega_l, k_sh, d_sh)
@@ -228,19 +290,12 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         f_smooth, f_coulomb = road_load(v, f_grade, f_load, m_g, axle, c_0, c_1, aero, v_wind)
         v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb,
                                        h_m / (p[P_K_M] * mass))
-        e_em += t_bar * omega_m * h_m
         e_loss += ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
                    + (f_smooth - f_grade - f_fr) * v) * h_m
         e_grade += f_grade * v * h_m
-        sum_v += v * blk_n
-        sum_omega += omega_m * blk_n
         omega_m += (t_bar - t_sh - b_m * omega_m) * h_m / j_m
         twist += slip * h_m
-        dist += v * h_m
         v = v_new
-        time += h_m
-        blk_t = 0.0
-        blk_n = 0
 
     for k in range(q):
         x[X_PSI + q + k] = modes[k]

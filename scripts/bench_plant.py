@@ -1,0 +1,102 @@
+"""Benchmark of the compiled plant. Not a test: prints figures measured in this one run.
+
+* ns per sub-step (4 phases + mechanics) at three operating points, speed held at 0.3 m/s so the
+  work per sub-step is steady: no excitation, the paper's fixed angles 1°/16° and an advanced
+  −5°/25° window (more phases conduct at once), both at the 6 A limit;
+* simulated seconds per wall second at the default dt, and the 12 s paper cycle's time;
+* compiled against the slow reference plant of ``tests/reference_plant.py``, same case, same run;
+* cold against warm start: a fresh process importing, building the tables and making the first
+  call, with an empty numba cache and then with the cache it left.
+
+Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
+``results/bench_plant.md``. Usage: ``python scripts/bench_plant.py [--repeats 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from ev_srm_env.kernels.plant import step_plant  # noqa: E402
+from ev_srm_env.plant import Plant  # noqa: E402
+
+DEG = math.pi / 180
+CASES = {
+    "no excitation": (1.0, 16.0, 0.0),
+    "fixed 1°/16°, 6 A": (1.0, 16.0, 6.0),
+    "advanced −5°/25°, 6 A": (-5.0, 25.0, 6.0),
+}
+COLD = ("import time; t = time.perf_counter(); from ev_srm_env.plant import Plant; "
+        "p = Plant(); p.step(0.0175, 0.28, 6.0, 10); print(time.perf_counter() - t)")
+
+
+def kernel_ns(plant: Plant, on: float, off: float, i_ref: float, n: int, repeats: int) -> float:
+    best = math.inf
+    for _ in range(repeats):
+        plant.reset(v=0.3)
+        plant.step(on * DEG, off * DEG, i_ref, 5000, hold_speed=True)  # settle
+        t0 = time.perf_counter()
+        step_plant(plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
+                   plant.grid, n, plant.dt, plant.out, plant._no_trace, 1)
+        best = min(best, (time.perf_counter() - t0) / n * 1e9)
+    return best
+
+
+def reference_ns(plant: Plant, on: float, off: float, i_ref: float, n: int) -> float:
+    from reference_plant import ReferencePlant
+
+    ref = ReferencePlant(plant.params, v=0.3, omega_m=plant.params.drivetrain.gear_ratio * 3.0)
+    t0 = time.perf_counter()
+    ref.run(on * DEG, off * DEG, i_ref, n)
+    return (time.perf_counter() - t0) / n * 1e9
+
+
+def start_time(cache: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=5, help="timing repeats (best is kept)")
+    ap.add_argument("--substeps", type=int, default=250_000, help="sub-steps per timing")
+    args = ap.parse_args()
+    if args.repeats < 1 or args.substeps < 1000:
+        ap.error("--repeats must be ≥ 1 and --substeps ≥ 1000")
+
+    plant = Plant()
+    plant.step(1 * DEG, 16 * DEG, 6.0, 10)  # compile or load from the cache
+    dt = plant.dt
+    lines = ["| case | ns per sub-step | simulated s per wall s | 12 s cycle (s) "
+             "| reference ns per sub-step | compiled speed-up |", "|" + "---|" * 6]
+    for name, (on, off, i_ref) in CASES.items():
+        ns = kernel_ns(plant, on, off, i_ref, args.substeps, args.repeats)
+        ref = reference_ns(plant, on, off, i_ref, 2000)
+        lines.append(f"| {name} | {ns:.1f} | {dt / (ns * 1e-9):.1f} | {12.0 / dt * ns * 1e-9:.3f} "
+                     f"| {ref:.0f} | {ref / ns:.0f}× |")
+    with tempfile.TemporaryDirectory() as cache:
+        cold = start_time(cache)
+        warm = min(start_time(cache) for _ in range(3))
+    lines += ["", f"Start in a fresh process (import, tables, first call): cold cache {cold:.2f} s,"
+              f" warm cache {warm:.2f} s (ratio {cold / warm:.1f}×)."]
+    report = "\n".join([f"Plant benchmark, dt = {dt * 1e6:g} µs, speed held at 0.3 m/s, "
+                        f"best of {args.repeats}; `python scripts/bench_plant.py`.", ""] + lines)
+    print(report)
+    out = ROOT / "results" / "bench_plant.md"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(report + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Set up .venv if needed, then lint and run the whole test suite, and its small cases once more
+# with numba's JIT disabled (the kernels as plain Python).
+source "$(dirname "${BASH_SOURCE[0]}")/_setup.sh"
+ruff check .
+python -m pytest -q "$@"
+NUMBA_DISABLE_JIT=1 python -m pytest -q -m "not slow" -p no:cacheprovider "$@"
