@@ -404,12 +404,20 @@ def tables_from_file(path: str | os.PathLike, params: PlantParams) -> MagneticTa
 
 
 def field_energy(tables: MagneticTables, theta: float, psi: float) -> float:
-    """Magnetic field energy W = ψ·i − W'(θ, i) (J) of one phase at angle ``theta`` (rad), flux
-    ``psi`` (Wb), from the tables."""
-    from .kernels.magnetics import angle_cell, lookup
+    """Magnetic field energy W(θ, ψ) = ∫₀^ψ i(θ, ψ') dψ' (J) of one phase at angle ``theta``
+    (rad) and flux ``psi`` (Wb) ≥ 0.
 
-    grid = tables.grid()
-    th = float(np.mod(theta, tables.period))
-    j, w = angle_cell(th, grid[0], tables.n_theta)
-    i = max(lookup(tables.current, j, w, psi, grid[1]), 0.0)
-    return psi * i - lookup(tables.coenergy, j, w, i, grid[2])
+    It integrates the current table exactly as the plant interpolates it (bilinear: affine in ψ
+    within a cell at a fixed angle, extended linearly beyond the last column), so it is the
+    energy the plant's books hold, with no further interpolation error.
+    """
+    n_theta, n_psi = tables.n_theta, tables.current.shape[1] - 1
+    x = float(np.mod(theta, tables.period)) * n_theta / tables.period
+    j = min(int(x), n_theta - 1)
+    w = x - j
+    row = (1.0 - w) * tables.current[j] + w * tables.current[j + 1]
+    d_psi = tables.psi_max / n_psi
+    k = min(int(psi / d_psi), n_psi - 1)
+    full = d_psi * (0.5 * row[0] + row[1:k].sum() + 0.5 * row[k]) if k > 0 else 0.0
+    frac = psi - k * d_psi
+    return float(full + row[k] * frac + 0.5 * (row[k + 1] - row[k]) / d_psi * frac * frac)

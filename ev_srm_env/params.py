@@ -19,8 +19,9 @@ Default preset :func:`paper_1hp_8_6`
   at 0.6 m/s the drive is voltage-limited near top speed only for a bus of about 22–26 V (the
   project's calibration study); that voltage limit is what separates the paper's two controllers,
   fixed angles (θ_on = 1°, θ_off = 16°) against an advanced turn-on with θ_off = 25°. At 200 V the
-  current reaches its reference within a few degrees at every speed of the cycle and both
-  controllers behave almost identically.
+  current reaches 6 A within L_q·I/V_dc = 0.45 ms of turn-on, under 2° even at 600 rpm, so the
+  advance buys little and both controllers behave almost identically (the calibration study's
+  finding; the closed-loop controllers will confirm it on the paper's cycle).
 * Drivetrain: a shaft (eq 9) tuned to a natural frequency of 100 Hz with damping ratio 0.7
   (:func:`shaft_for_mode`), far above the ≈ 10 rad/s (1.6 Hz) speed loop and well damped; a
   coupling viscous drag (eq 10) of 1e-3 N·m·s/rad (assumed: 0.06 N·m, about 4 W, at 600 rpm).

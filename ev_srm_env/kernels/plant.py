@@ -25,6 +25,12 @@ mech_every makes the split of a run into calls irrelevant.
 Speed: the current look-up is written as i = α + β·ψ within a cached table cell, so the flux
 update is one multiply-add on its loop-carried chain; phases with no flux outside their window are
 skipped. No allocation inside the loop.
+
+Energy books: over a sub-step the DC link delivers u·ī·dt and the winding dissipates R·i·ī·dt,
+with ī the mean of the current at the ends of the sub-step. Since ψ advances with R·i at the
+start (explicit Euler) and i is affine in ψ within a table cell, DC energy − copper loss equals
+∫i dψ exactly; the left-point sum u·i·dt would carry a bias of ½·Δi·Δψ per sub-step, which piles
+up while chopping.
 """
 
 import math
@@ -179,6 +185,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     sum_i2 = 0.0
     i_peak = 0.0
     e_dc = 0.0
+    e_cu = 0.0
     e_em = 0.0
     e_loss = 0.0
     e_grade = 0.0
@@ -234,11 +241,17 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
                 # the flux reaches zero within the sub-step: the diode stops conducting there
                 h = dt * psi / (psi - psi_new)
                 psi_new = 0.0
+                i_mid = 0.5 * i_ph
                 if not in_win:
                     mode = MODE_IDLE
+            else:
+                # mean current over the sub-step: i is affine in ψ within the cell, so
+                # ∫i dψ = i_mid·Δψ exactly and the energy books balance for this scheme
+                i_mid = 0.5 * (i_ph + max(alpha + beta * psi_new, 0.0))
             x[X_PSI + k] = psi_new
             modes[k] = mode
-            e_dc += u * i_ph * h
+            e_dc += u * i_mid * h
+            e_cu += r_s * i_ph * i_mid * h
             t_e += lookup(t_table, j, w_th, i_ph, inv_d_i)
             sum_i2 += i_ph * i_ph
             if i_ph > i_peak:
@@ -315,8 +328,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     y[Y_I_RMS] = math.sqrt(sum_i2 * inv_n / q)
     y[Y_I_PEAK] = i_peak
     y[Y_E_DC] = e_dc
-    # copper loss R·Σi²·dt: the one sub-step a tail ends in carries a vanishing current
-    y[Y_E_CU] = r_s * sum_i2 * dt
+    y[Y_E_CU] = e_cu
     y[Y_E_EM] = e_em
     y[Y_E_LOSS] = e_loss
     y[Y_E_GRADE] = e_grade
