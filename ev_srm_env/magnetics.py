@@ -81,6 +81,30 @@ class MagneticTables(NamedTuple):
         """Current grid of the torque, flux and co-energy tables (A)."""
         return np.linspace(0.0, self.i_top, self.torque.shape[1])
 
+    def check(self) -> MagneticTables:
+        """Return the tables unchanged, or raise ``ValueError`` naming what is malformed (the
+        kernels index them without bounds checks, so this is what keeps them safe)."""
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"MagneticTables.period must be > 0 rad, got {self.period!r}")
+        for name in ("psi_max", "i_top"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"MagneticTables.{name} must be > 0, got {value!r}")
+        rows = self.current.shape[0] if np.ndim(self.current) == 2 else -1
+        for name in ("current", "torque", "flux", "coenergy"):
+            table = getattr(self, name)
+            if not (isinstance(table, np.ndarray) and table.ndim == 2 and table.dtype == np.float64
+                    and table.flags.c_contiguous):
+                raise ValueError(f"MagneticTables.{name} must be a C-contiguous 2-D float64 array")
+            if table.shape[0] != rows or rows < 3 or table.shape[1] < 3:
+                raise ValueError(f"MagneticTables.{name} has shape {table.shape}; all tables need "
+                                 f"the same number (≥ 3) of angle rows and ≥ 3 columns")
+            if not np.all(np.isfinite(table)):
+                raise ValueError(f"MagneticTables.{name} contains non-finite values")
+        if self.torque.shape != self.flux.shape or self.flux.shape != self.coenergy.shape:
+            raise ValueError("MagneticTables.torque, flux and coenergy must share one (θ, i) grid")
+        return self
+
     def grid(self) -> np.ndarray:
         """The kernel's grid vector [1/Δθ (1/rad), 1/Δψ (1/Wb), 1/Δi (1/A), ψ_max (Wb)]."""
         return np.array([self.n_theta / self.period, (self.current.shape[1] - 1) / self.psi_max,
@@ -292,7 +316,8 @@ def build_tables(theta, current, psi, torque=None, *, period: float, psi_max: fl
     return MagneticTables(period=float(period), psi_max=float(psi_max), i_top=i_top,
                           current=np.ascontiguousarray(i_table),
                           torque=np.ascontiguousarray(t_table),
-                          flux=np.ascontiguousarray(flux), coenergy=np.ascontiguousarray(w_co))
+                          flux=np.ascontiguousarray(flux),
+                          coenergy=np.ascontiguousarray(w_co)).check()
 
 
 # --- user files -------------------------------------------------------------------------------

@@ -288,6 +288,15 @@ class PlantParams(NamedTuple):
             if not isinstance(sub, cls):
                 raise ValueError(f"PlantParams field must be a {cls.__name__}, got {sub!r}")
             sub.check()
+        # The mechanical step must resolve the shaft mode (semi-implicit Euler is stable for
+        # ω_n·h < 2; ω_n·h ≤ 0.2 keeps its frequency and damping within a percent or so).
+        f_n, zeta = self.shaft_mode()
+        h_mech = self.sim.dt * self.sim.mech_every
+        if 2 * math.pi * f_n * h_mech > 0.2 or 2 * zeta * 2 * math.pi * f_n * h_mech > 0.2:
+            raise ValueError(
+                f"SimParams.mech_every·dt = {h_mech:.3g} s is too coarse for the {f_n:.4g} Hz "
+                f"shaft mode (ζ = {zeta:.3g}): use mech_every·dt ≤ "
+                f"{0.2 / (2 * math.pi * f_n * max(1.0, 2 * zeta)):.3g} s")
         # One sub-step at full voltage on the smallest incremental inductance must move the
         # current by well under the band, or the hysteresis controller is not resolved.
         di_step = self.converter.u_dc * self.sim.dt / min(self.motor.l_sat, self.motor.l_q)

@@ -103,7 +103,7 @@ class Plant:
 
     def __init__(self, params: PlantParams | None = None, tables: MagneticTables | None = None):
         self.params = (paper_1hp_8_6() if params is None else params).check()
-        self.tables = tables_from_motor(self.params) if tables is None else tables
+        self.tables = tables_from_motor(self.params) if tables is None else tables.check()
         if abs(self.tables.period - self.params.motor.period) > 1e-9:
             raise ValueError(
                 f"tables cover a period of {math.degrees(self.tables.period):.6g} deg but the "
@@ -135,7 +135,8 @@ class Plant:
              ) -> tuple[PeriodResult, np.ndarray | None]:
         """Advance ``n_sub`` sub-steps with the commands held: turn-on and turn-off angles (rad,
         relative to each phase's unaligned position), current reference (A), extra load force (N,
-        opposing motion), grade (rad) and converter angle offset (rad). ``hold_speed`` runs a
+        opposing motion), grade (rad) and the angle shift that delays the excitation (rad: the
+        converter sees θ − offset, like a lagging position sensor). ``hold_speed`` runs a
         dynamometer test: the speeds stay as they are, the rotor turns at ω_m, and ``e_em`` is the
         work delivered to the dynamometer (the mechanical losses are then not accumulated).
 
@@ -150,6 +151,8 @@ class Plant:
                  else self._no_trace)
         rows = step_plant(self.state, self.cmd, self.p, self.tables.current, self.tables.torque,
                           self.grid, n_sub, self.dt, self.out, trace, every)
+        if not np.all(np.isfinite(self.state)):
+            raise FloatingPointError(f"the plant state became non-finite: {self.state.tolist()}")
         return PeriodResult(*self.out.tolist()), (trace[:rows] if trace_every else None)
 
     def _set_commands(self, theta_on, theta_off, i_ref, f_load, grade, offset) -> None:
@@ -160,6 +163,13 @@ class Plant:
                     value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         period, i_max = self.params.motor.period, self.params.converter.i_max
+        # angles beyond a period or two are almost surely a unit mistake, and would lose
+        # precision in the kernel's wrap
+        for name, value, limit in (("theta_on", theta_on, period), ("theta_off", theta_off,
+                                   2 * period), ("offset", offset, period)):
+            if abs(value) > limit:
+                raise ValueError(f"{name} must be within ±{limit:.6g} rad, got {value!r} "
+                                 f"(radians, relative to the unaligned position)")
         if not 0.0 < theta_off - theta_on < period:
             raise ValueError(f"theta_off − theta_on must be in (0, {period:.6g}) rad (one period),"
                              f" got theta_on = {theta_on!r}, theta_off = {theta_off!r}")

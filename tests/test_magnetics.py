@@ -170,4 +170,5 @@ def test_every_preset_builds_consistent_tables(name):
     t = M.tables_from_motor(p)
     assert t.period == pytest.approx(2 * math.pi / p.motor.rotor_poles)
     assert np.allclose(t.torque, -t.torque[::-1], atol=1e-9)
-    assert t.current[:, -1].max() == pytest.approx(t.i_top)
+    # the largest current at the top flux is the unaligned one, ψ_max/L_q (ψ = L_q·i there)
+    assert t.current[0, -1] == pytest.approx(t.psi_max / p.motor.l_q, rel=1e-6)

@@ -68,3 +68,12 @@ def test_coarse_dt_for_the_bus_voltage_is_rejected(params):
 def test_unknown_preset_names_the_choices():
     with pytest.raises(ValueError, match="paper_1hp_8_6"):
         P.get_preset("nope")
+
+
+def test_mechanical_step_too_coarse_for_the_shaft_is_rejected(params):
+    j_load = params.load_inertia
+    k_sh, d_sh = P.shaft_for_mode(300.0, 0.7, params.motor.j_m, j_load)
+    stiff = params._replace(drivetrain=params.drivetrain._replace(k_sh=k_sh, d_sh=d_sh),
+                            sim=params.sim._replace(dt=1e-5, mech_every=100.0))
+    with pytest.raises(ValueError, match="mech_every"):
+        stiff.check()

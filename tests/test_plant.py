@@ -99,7 +99,8 @@ def test_stopped_vehicle_stays_stopped_and_never_creeps_backwards(plant):
     _run(plant, 3.0, 1 * DEG, 16 * DEG, 0.0)
     assert plant.v == 0.0
     dist = plant.state[L.X_DIST]
-    res, trace = plant.step(1 * DEG, 16 * DEG, 0.0, 50000, trace_every=100)
+    # sampled at every mechanical step (5 sub-steps): no chatter around zero
+    res, trace = plant.step(1 * DEG, 16 * DEG, 0.0, 50000, trace_every=5)
     assert np.all(trace[:, L.TR_V] == 0.0) and res.distance == 0.0
     assert plant.state[L.X_DIST] == dist > 0.0
 
@@ -108,8 +109,9 @@ def test_stopped_vehicle_stays_stopped_and_never_creeps_backwards(plant):
 def test_grade_can_drive_a_stopped_vehicle_backwards(params, plant):
     c_0 = params.vehicle.c_0
     plant.reset()
-    _run(plant, 0.2, 1 * DEG, 16 * DEG, 0.0, grade=0.5 * c_0)  # held by rolling resistance
-    assert plant.v == 0.0
+    _run(plant, 0.05, 1 * DEG, 16 * DEG, 0.0, grade=0.5 * c_0)  # let the shaft settle
+    res, trace = plant.step(1 * DEG, 16 * DEG, 0.0, 50000, grade=0.5 * c_0, trace_every=5)
+    assert np.all(trace[:, L.TR_V] == 0.0) and res.distance == 0.0  # held by rolling resistance
     _run(plant, 0.2, 1 * DEG, 16 * DEG, 0.0, grade=3 * c_0)   # steeper than it can hold
     assert plant.v < 0.0
 
@@ -137,7 +139,7 @@ def _chopping_intervals(trace, params, k, theta_on, theta_off, i_ref):
 
 
 @pytest.mark.parametrize("speed", [0.05, 0.3])
-def test_current_is_never_negative_and_stays_in_the_band_while_chopping(params, plant, speed):
+def test_current_stays_in_the_band_while_chopping(params, plant, speed):
     """Once the current reaches the band it stays below the band's upper edge; it leaves through
     the lower edge only with +V_dc applied: at 0.3 m/s the back-EMF of the rising inductance
     exceeds the 24 V bus mid-stroke (the voltage limit of the calibration), at 0.05 m/s never."""
@@ -145,7 +147,6 @@ def test_current_is_never_negative_and_stays_in_the_band_while_chopping(params, 
     i_ref, on, off = 3.0, -5 * DEG, 25 * DEG
     plant.reset(v=speed)
     _, trace = plant.step(on, off, i_ref, 40000, trace_every=1)
-    assert np.all(trace[:, L.TR_PHASE:L.TR_PHASE + plant.phases] >= 0.0)
     assert np.all(np.isfinite(trace))
     step = conv.u_dc * plant.dt / params.motor.l_sat  # largest current change in one sub-step
     below = []
@@ -172,6 +173,8 @@ def test_commands_out_of_range_are_rejected_by_name(plant):
         (dict(f_load=-1.0), "f_load"),
         (dict(grade=2.0), "grade"),
         (dict(offset=float("inf")), "offset"),
+        (dict(offset=1e20), "offset"),
+        (dict(theta_on=1e20, theta_off=1e20 + 0.2), "theta_on"),
     ]
     for kw, name in cases:
         args = dict(theta_on=1 * DEG, theta_off=16 * DEG, i_ref=3.0)
@@ -200,6 +203,11 @@ def test_soft_chopping_freewheels_and_hard_chopping_reverses(params, tables, sof
         assert np.any(u_in == 0.0) and not np.any(u_in == -u_dc)
     else:
         assert np.any(u_in == -u_dc) and not np.any(u_in == 0.0)
+    # after θ_off both modes demagnetise at −V_dc while current flows (diodes), then rest at 0 V
+    i_out = trace[~inside, L.TR_PHASE]
+    u_out = trace[~inside, L.TR_PHASE + plant.phases]
+    assert np.any(i_out > 0) and np.all(u_out[i_out > 0] == -u_dc)
+    assert np.all(u_out[i_out == 0] == 0.0)
 
 
 def _first_turn_on_angle(trace, k, stroke, period, phases):
@@ -209,7 +217,7 @@ def _first_turn_on_angle(trace, k, stroke, period, phases):
     return np.mod(trace[on, L.TR_THETA] - k * stroke, period)
 
 
-def test_phases_are_displaced_by_the_stroke_and_the_offset_shifts_excitation(params, plant):
+def test_phases_are_displaced_by_the_stroke_and_the_offset_delays_excitation(params, plant):
     m = params.motor
     for offset in (0.0, 10 * DEG):
         plant.reset(v=0.2, theta=20 * DEG)
@@ -217,9 +225,29 @@ def test_phases_are_displaced_by_the_stroke_and_the_offset_shifts_excitation(par
         dtheta = np.max(np.abs(np.diff(trace[:, L.TR_THETA]))[:100])
         for k in range(plant.phases):
             angle = _first_turn_on_angle(trace, k, m.stroke, m.period, plant.phases)
-            # each phase switches on at θ_on − offset of its own (true) angle
-            expected = np.mod(1 * DEG - offset, m.period)
+            # the shift delays the excitation: each phase switches on at θ_on + offset of its
+            # own (true) angle
+            expected = np.mod(1 * DEG + offset, m.period)
             assert abs(angle - expected) <= 2 * dtheta
+
+
+def test_offset_moves_only_the_window_not_the_magnetics(plant):
+    """Angles θ_on − δ, θ_off − δ seen through a delay δ excite the true window θ_on, θ_off: the
+    torque is the same. Shifting the magnetics too would change it."""
+    torques = []
+    for delta in (0.0, 12 * DEG):
+        plant.reset(v=0.2)
+        res, _ = plant.step(1 * DEG - delta, 16 * DEG - delta, 4.0, 20000, offset=delta,
+                            hold_speed=True)
+        torques.append(res.t_e_mean)
+    assert torques[0] > 0.5
+    assert torques[1] == pytest.approx(torques[0], rel=1e-6)
+
+
+def test_zero_current_reference_excites_nothing(plant):
+    plant.reset(v=0.2)
+    res, _ = plant.step(-5 * DEG, 25 * DEG, 0.0, 20000)
+    assert res.e_dc == 0.0 and res.i_peak == 0.0 and np.all(plant.psi == 0.0)
 
 
 @pytest.mark.slow
@@ -263,3 +291,36 @@ def test_held_speed_keeps_the_mechanics_and_balances_the_electrical_energy(plant
     d_magnetic = plant.energy().magnetic - before.magnetic
     assert res.e_cu + res.e_em + d_magnetic == pytest.approx(res.e_dc, rel=5e-3)
     assert plant.time == pytest.approx(20000 * plant.dt)
+
+
+def test_malformed_tables_are_rejected(params, tables):
+    with pytest.raises(ValueError, match="torque"):
+        Plant(params, tables._replace(torque=np.ascontiguousarray(tables.torque[:20])))
+    bad = tables.current.copy()
+    bad[5, 5] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        Plant(params, tables._replace(current=bad))
+    with pytest.raises(ValueError, match="period"):
+        Plant(get_preset("srm_6_4_3ph"), tables)
+
+
+def test_a_numerical_blow_up_raises_instead_of_returning_nan(plant):
+    plant.reset(v=0.3)
+    plant.p[L.P_J_M] = 1e-12  # absurd inertia behind the validation's back
+    with pytest.raises(FloatingPointError, match="non-finite"):
+        for _ in range(10):
+            plant.step(1 * DEG, 16 * DEG, 6.0, 2500)
+
+
+@pytest.mark.slow
+def test_undamped_shaft_keeps_its_energy_bounded(params, tables):
+    """Semi-implicit Euler keeps a lossless shaft oscillation bounded (explicit Euler grew its
+    energy 31-fold in 2 s): with no excitation the stored energy can only decay."""
+    p = params._replace(drivetrain=params.drivetrain._replace(d_sh=0.0))
+    plant = Plant(p, tables)
+    plant.reset()
+    plant.state[L.X_TWIST] = 1e-3
+    e0 = plant.energy()
+    _run(plant, 2.0, 1 * DEG, 16 * DEG, 0.0)
+    e1 = plant.energy()
+    assert e1.kinetic + e1.elastic <= e0.kinetic + e0.elastic

@@ -20,7 +20,8 @@ Command ``c`` (held for one control period)
     C_I_REF      hysteresis current reference (A), ≥ 0
     C_F_LOAD     extra load force on the vehicle (N), ≥ 0, opposing motion like a brake
     C_GRADE      road grade φ (rad), positive uphill
-    C_OFFSET     angle shift added to the position the converter sees (rad), a sensor offset
+    C_OFFSET     angle shift that delays the excitation (rad): the converter sees θ − offset,
+                 like a lagging position sensor (paper §3.2, Table 2)
     C_HOLD       1: speed held, as on a dynamometer: ω_m, V and the shaft twist stay fixed and the
                  rotor turns at ω_m; the electromagnetic work goes to the dynamometer. 0: free.
 

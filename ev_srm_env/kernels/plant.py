@@ -4,8 +4,9 @@ Per sub-step of ``dt`` and per phase k (paper section 2.3):
 
 * phase angle θ_k = θ − k·stroke within one rotor pole pitch (θ = 0 unaligned);
 * current i_k = i(θ_k, ψ_k) from the current table (the inverse of the flux-angle-current table);
-* converter: hysteresis current control in the window [θ_on, θ_off) of the angle the converter
-  sees (θ_k + offset), −V_dc after it until the flux is zero (:mod:`.converter`);
+* converter: hysteresis current control in the window [θ_on, θ_off) of the angle the
+  converter sees (θ_k − offset: the shift delays the excitation), −V_dc after it until the
+  flux is zero (:mod:`.converter`);
 * flux dψ_k/dt = u_k − R·i_k, eq 12, clamped at zero (the diodes block reverse current);
 * torque T_e = Σ_k T(θ_k, i_k), eq 13, from the torque-angle-current table.
 
@@ -14,13 +15,13 @@ shaft torque from eq 9 with load-end speed ω_l = GR·V/r (eq 11); wheel torque 
 tractive force F_TR = T_TR/r (eq 5); vehicle eq 1/6 with the road load of eqs 2–4
 (:mod:`.vehicle`).
 
-Integration is explicit Euler and multi-rate: the fluxes every sub-step ``dt`` (the hysteresis band
-needs it), the mechanical states every ``SimParams.mech_every`` sub-steps with the mean
-electromagnetic torque of those sub-steps (the mechanics is three orders of magnitude slower:
-the shaft mode is 100 Hz), θ advancing every sub-step at the held ω_m. The energy accounting is
-exact for this scheme: the work ∫T_e·ω_m dt is summed as the mechanics sees it. A call ends with
-a full mechanical update, so a call of n_sub sub-steps is self-contained; n_sub a multiple of
-mech_every makes the split of a run into calls irrelevant.
+Integration is multi-rate: the fluxes by explicit Euler every sub-step ``dt`` (the hysteresis
+band needs it), the mechanical states by semi-implicit Euler every ``SimParams.mech_every``
+sub-steps with the mean electromagnetic torque of those sub-steps (the mechanics is three orders
+of magnitude slower: the shaft mode is 100 Hz), θ advancing every sub-step at the held ω_m. The
+work ∫T_e·ω_m dt is summed as the mechanics sees it. A call ends with a full mechanical update,
+so a call of n_sub sub-steps is self-contained; n_sub a multiple of mech_every makes the split
+of a run into calls irrelevant.
 
 Speed: the current look-up is written as i = α + β·ψ within a cached table cell, so the flux
 update is one multiply-add on its loop-carried chain; phases with no flux outside their window are
@@ -161,9 +162,9 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     f_load = c[C_F_LOAD]
     f_grade = m_g * math.sin(c[C_GRADE])
     width = c[C_THETA_OFF] - c[C_THETA_ON]
-    # The converter sees θ_k + offset: the window [θ_on, θ_off) of the seen angle is
-    # [θ_on − offset, θ_off − offset) of the true one, wrapped into [0, period).
-    win_start = c[C_THETA_ON] - c[C_OFFSET]
+    # The angle shift delays the excitation (paper §3.2): the converter sees θ_k − offset, so the
+    # window [θ_on, θ_off) of the seen angle is [θ_on + offset, θ_off + offset) of the true one.
+    win_start = c[C_THETA_ON] + c[C_OFFSET]
     win_start -= period * math.floor(win_start / period)
 
     theta = x[X_THETA]
@@ -306,9 +307,11 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         e_loss += ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
                    + (f_smooth - f_grade - f_fr) * v) * h_m
         e_grade += f_grade * v * h_m
+        # semi-implicit Euler: speeds from the forces at the start, then the twist from the new
+        # speeds, which keeps the shaft oscillator's energy bounded (explicit Euler pumps it)
         omega_m += (t_bar - t_sh - b_m * omega_m) * h_m / j_m
-        twist += slip * h_m
         v = v_new
+        twist += (omega_m - gear_over_r * v) * h_m
 
     for k in range(q):
         x[X_PSI + q + k] = modes[k]
