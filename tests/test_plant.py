@@ -304,6 +304,7 @@ def test_malformed_tables_are_rejected(params, tables):
         Plant(get_preset("srm_6_4_3ph"), tables)
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the blow-up, run as plain Python
 def test_a_numerical_blow_up_raises_instead_of_returning_nan(plant):
     plant.reset(v=0.3)
     plant.p[L.P_J_M] = 1e-12  # absurd inertia behind the validation's back
