@@ -96,7 +96,9 @@ def main() -> None:
         results[name] = {"series": s,
                          "waves": [waveform(plant, on, off, v) for v in WAVEFORM_SPEEDS]}
         first = s[:, 0] <= 0.5
-        lines.append(f"| {name} | {time_to(s, 0.3):.3f} | {time_to(s, 0.55):.3f} | {s[-1, 1]:.3f} "
+        t_03, t_055 = (f"{t:.3f}" if math.isfinite(t) else "never"
+                       for t in (time_to(s, 0.3), time_to(s, 0.55)))
+        lines.append(f"| {name} | {t_03} | {t_055} | {s[-1, 1]:.3f} "
                      f"| {s[first, 2].mean():.3f} | {s[-1, 4]:.3f} | {s[-1, 5]:.1f} "
                      f"| {s[-1, 6]:.1f} | {wall:.2f} |")
     table = "\n".join(lines)

@@ -34,6 +34,7 @@ def test_any_command_keeps_the_state_physical_and_energy_balanced(params, tables
     res, trace = plant.step(theta_on * DEG, (theta_on + width) * DEG, i_ref, 1500,
                             f_load=f_load, grade=grade, offset=offset * DEG, trace_every=50)
     assert np.all(np.isfinite(plant.state)) and np.all(np.isfinite(trace))
+    assert np.all(plant.psi >= 0.0)  # the diodes: flux, hence current, never below zero
     modes = plant.state[L.X_PSI + plant.phases:]
     assert set(modes.tolist()) <= {0.0, 1.0, 2.0, 3.0}
     d_magnetic = plant.energy().magnetic - before.magnetic
