@@ -86,9 +86,9 @@ def main() -> None:
     plant = Plant(params)
     results, lines = {}, []
     header = ("| angle set | t to 0.3 m/s (s) | t to 0.55 m/s (s) | speed at end (m/s) | "
-              "mean torque, first 0.5 s (N·m) | distance (m) | DC energy (J) | copper loss (J) | "
-              "wall time (s) |")
-    lines += [header, "|" + "---|" * 9]
+              "mean torque, first 0.5 s (N·m) | distance (m) | DC energy (J) | copper loss (J) |")
+    lines += [header, "|" + "---|" * 8]
+    walls = []
     for name, (on, off) in ANGLE_SETS.items():
         t0 = time.perf_counter()
         s = run(plant, on, off, args.seconds)
@@ -100,12 +100,14 @@ def main() -> None:
                        for t in (time_to(s, 0.3), time_to(s, 0.55)))
         lines.append(f"| {name} | {t_03} | {t_055} | {s[-1, 1]:.3f} "
                      f"| {s[first, 2].mean():.3f} | {s[-1, 4]:.3f} | {s[-1, 5]:.1f} "
-                     f"| {s[-1, 6]:.1f} | {wall:.2f} |")
+                     f"| {s[-1, 6]:.1f} |")
+        walls.append(f"{name}: {wall:.2f} s")
     table = "\n".join(lines)
     intro = (f"Open-loop acceleration from rest, i_ref = 6 A, {args.seconds:g} s, preset "
              f"paper_1hp_8_6 ({params.converter.u_dc:g} V bus), dt = {params.sim.dt * 1e6:g} µs.")
     print(intro)
     print(table)
+    print("wall time (simulation and waveforms):", ", ".join(walls))
     (args.out / "open_loop.md").write_text(intro + "\n\n" + table + "\n", encoding="utf-8")
     plot(results, params, args.out / "open_loop.png")
     print(f"wrote {args.out / 'open_loop.md'} and {args.out / 'open_loop.png'}")
