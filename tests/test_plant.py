@@ -325,3 +325,29 @@ def test_undamped_shaft_keeps_its_energy_bounded(params, tables):
     _run(plant, 2.0, 1 * DEG, 16 * DEG, 0.0)
     e1 = plant.energy()
     assert e1.kinetic + e1.elastic <= e0.kinetic + e0.elastic
+
+
+def test_splitting_a_run_into_calls_changes_nothing(plant):
+    """With n_sub a multiple of mech_every, one call of 5000 sub-steps and ten of 500 give the
+    same trajectory, bit for bit (the kernel docstring's promise to the env)."""
+    plant.reset(v=0.2)
+    plant.step(-5 * DEG, 25 * DEG, 5.0, 5000)
+    whole = plant.state.copy()
+    plant.reset(v=0.2)
+    for _ in range(10):
+        plant.step(-5 * DEG, 25 * DEG, 5.0, 500)
+    assert np.array_equal(plant.state, whole)
+
+
+def test_plant_pickles_and_copies_with_its_state(plant):
+    import copy
+    import pickle
+
+    plant.reset(v=0.3)
+    plant.step(1 * DEG, 16 * DEG, 4.0, 1000)
+    for clone in (lambda p: pickle.loads(pickle.dumps(p)), copy.deepcopy):
+        twin = clone(plant)
+        assert np.array_equal(twin.state, plant.state) and twin.state is not plant.state
+        a, _ = twin.step(1 * DEG, 16 * DEG, 4.0, 1000)
+        b, _ = plant.step(1 * DEG, 16 * DEG, 4.0, 1000)
+        assert a == b
