@@ -4,14 +4,22 @@ reinforcement learning.
 The physics core is the compiled plant (:mod:`ev_srm_env.kernels`) of the paper in
 ``shared/paper.md``: a 4-phase 8/6 SRM with nonlinear flux and torque tables, an asymmetric
 half-bridge with hysteresis current control, the shaft and gear coupling, and the longitudinal
-vehicle dynamics. :class:`~ev_srm_env.plant.Plant` drives it from Python.
+vehicle dynamics. :class:`~ev_srm_env.plant.Plant` drives it from Python, and importing the
+package registers the Gymnasium environment ``EVSRM-v0`` (:class:`~ev_srm_env.env.EVSRMEnv`).
 """
+
+from gymnasium.envs.registration import register, registry
 
 from .magnetics import MagneticTables, tables_from_file, tables_from_motor
 from .params import PRESETS, PlantParams, get_preset, paper_1hp_8_6
 from .plant import PeriodResult, Plant
 
 __version__ = "0.1.0"
+
+# Gymnasium 1.x loads no entry points: registration happens on import. The episode's time limit
+# is the scenario's, applied by the env itself (truncation), so no TimeLimit is registered.
+if "EVSRM-v0" not in registry:
+    register(id="EVSRM-v0", entry_point="ev_srm_env.env:EVSRMEnv")
 
 __all__ = [
     "PRESETS",

@@ -6,7 +6,9 @@
 * simulated seconds per wall second at the default dt, and the 12 s paper cycle's time;
 * compiled against the slow reference plant of ``tests/reference_plant.py``, same case, same run;
 * cold against warm start: a fresh process importing, building the tables and making the first
-  call, with an empty numba cache and then with the cache it left.
+  call, with an empty numba cache and then with the cache it left;
+* ``EVSRM-v0`` steps per second at the default 5 ms control period, and the env's overhead over
+  calling the kernel directly for the same sub-steps.
 
 Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
 ``results/bench_plant.md``. Usage: ``python scripts/bench_plant.py [--repeats 5]``.
@@ -60,6 +62,28 @@ def reference_ns(plant: Plant, on: float, off: float, i_ref: float, n: int) -> f
     return (time.perf_counter() - t0) / n * 1e9
 
 
+def env_rate(repeats: int, steps: int = 400) -> tuple[float, float]:
+    """Best env step time and best bare-kernel time for the same sub-steps (s)."""
+    from ev_srm_env.env import EVSRMEnv
+
+    env = EVSRMEnv()
+    action = env.physical_to_action(-5.0, 4.0)
+    best_env = best_kernel = math.inf
+    for _ in range(repeats):
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(action)
+        best_env = min(best_env, (time.perf_counter() - t0) / steps)
+        pl = env.plant
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step_plant(pl.state, pl.cmd, pl.p, pl.tables.current, pl.tables.torque, pl.grid,
+                       env.n_sub, pl.dt, pl.out, pl._no_trace, 1)
+        best_kernel = min(best_kernel, (time.perf_counter() - t0) / steps)
+    return best_env, best_kernel
+
+
 def start_time(cache: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True,
@@ -90,6 +114,10 @@ def main() -> None:
         warm = min(start_time(cache) for _ in range(3))
     lines += ["", f"Start in a fresh process (import, tables, first call): cold cache {cold:.2f} s,"
               f" warm cache {warm:.2f} s (ratio {cold / warm:.1f}×)."]
+    t_env, t_kernel = env_rate(args.repeats)
+    lines += ["", f"EVSRM-v0 at the 5 ms control period: {1 / t_env:.0f} steps/s "
+              f"({t_env * 1e6:.0f} µs per step against {t_kernel * 1e6:.0f} µs for the kernel "
+              f"alone: env overhead {100 * (t_env / t_kernel - 1):.0f} %)."]
     report = "\n".join([f"Plant benchmark, dt = {dt * 1e6:g} µs, speed held at 0.3 m/s, "
                         f"best of {args.repeats}; `python scripts/bench_plant.py`.", ""] + lines)
     print(report)

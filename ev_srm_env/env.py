@@ -1,0 +1,252 @@
+"""``EVSRM-v0``: drive the paper's SRM electric vehicle along a speed reference."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .magnetics import MagneticTables
+from .params import PlantParams, paper_1hp_8_6
+from .plant import Plant
+from .reference import Scenario, get_scenario
+
+DEG = math.pi / 180
+OBS_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
+              "i_rms", "grade", "f_load", "prev_theta_on", "prev_i_ref")
+REWARD_TERMS = ("i_rms", "ripple", "action_change")
+OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
+
+
+class EVSRMEnv(gym.Env):
+    """## Description
+
+    An electric vehicle (50 kg, paper's appendix) driven by a 1 HP 4-phase 8/6 switched
+    reluctance motor through a shaft and a single gear. Every control period the agent chooses
+    the SRM turn-on angle θ_on and the hysteresis current reference i_ref. The turn-off angle is
+    fixed (an argument). The compiled plant then simulates the converter, magnetics, drivetrain
+    and vehicle at 2 µs sub-steps (``ev_srm_env.kernels.plant``). The aim is to track the
+    scenario's speed reference.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)`` mapped linearly onto the physical ranges. Out-of-range values
+    are clipped; NaN or inf raises ``ValueError``. :meth:`action_to_physical` and
+    :meth:`physical_to_action` convert between the two.
+
+    | index | name    | unit | at −1             | at +1             |
+    |-------|---------|------|-------------------|-------------------|
+    | 0     | θ_on    | deg  | theta_on_range[0] | theta_on_range[1] |
+    | 1     | i_ref   | A    | 0                 | converter limit   |
+
+    Defaults: θ_on from −15° (an advance before the unaligned position) to 10°, i_ref from 0 to
+    6 A. θ_off is 25° by default (the paper's proposed controller); θ_on is also limited to
+    θ_off − 1° so the window never closes.
+
+    ## Observation Space
+
+    ``Box(-4, 4, (13,), float32)``: normalised fields, clipped to the bounds. ``v_scale`` is
+    0.6 m/s (eq 8's top speed); ω_scale = GR·v_scale/r; T_scale is the peak static torque, 3.3 N·m.
+
+    | index | name          | meaning                                   | normalised by |
+    |-------|---------------|-------------------------------------------|---------------|
+    | 0     | v             | vehicle speed (m/s)                       | v_scale       |
+    | 1     | v_ref         | reference speed now (m/s)                 | v_scale       |
+    | 2     | error         | v_ref − v (m/s)                           | v_scale       |
+    | 3–5   | preview_k     | v_ref at t + preview[k] (m/s)             | v_scale       |
+    | 6     | omega_m       | motor speed (rad/s)                       | ω_scale       |
+    | 7     | t_e           | mean torque of the last period (N·m)      | T_scale       |
+    | 8     | i_rms         | RMS phase current, last period (A)        | current limit |
+    | 9     | grade         | road grade (rad)                          | 0.1 rad       |
+    | 10    | f_load        | extra load force (N)                      | 100 N         |
+    | 11–12 | prev action   | previous normalised action                | 1             |
+
+    ## Rewards
+
+    Per step r = −|v_ref − v|/v_scale − w_i·(i_rms/i_max)² − w_r·ripple/T_scale
+    − w_a·‖a − a_prev‖²/4. The weights come from ``reward_weights`` (keys ``i_rms``, ``ripple``,
+    ``action_change``; all 0 by default). With the default weights r ∈ [−(v_max + margin)/v_scale,
+    0]: about −2 at worst, 0 for perfect tracking. It is returned as a Python float.
+
+    ## Starting State
+
+    At rest, no flux, the rotor angle uniform over one rotor pole pitch from ``np_random``.
+
+    ## Episode End
+
+    * Truncation at the end of the scenario (``duration / control_dt`` steps).
+    * Termination on a fault: over-speed (v > ``overspeed_factor`` × the scenario's top
+      reference) or running away backwards (v < −0.2 m/s). ``info["fault"]`` names it.
+
+    ## Arguments
+
+    ``gymnasium.make("EVSRM-v0", scenario="paper_cycle", control_dt=5e-3, theta_off_deg=25.0,
+    theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
+    params=None, tables=None, overspeed_factor=2.0)``. ``scenario`` is a name from
+    :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
+    ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
+
+    ## Version History
+
+    * v0: initial version (under construction: rendering, the random scenario and regulation
+      cycles are still to come).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | Scenario = "paper_cycle", control_dt: float = 5e-3,
+                 theta_off_deg: float = 25.0,
+                 theta_on_range_deg: tuple[float, float] = (-15.0, 10.0),
+                 reward_weights: dict[str, float] | None = None,
+                 preview_s: tuple[float, float, float] = (0.1, 0.2, 0.3),
+                 params: PlantParams | None = None, tables: MagneticTables | None = None,
+                 overspeed_factor: float = 2.0, render_mode: str | None = None):
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported yet (none are)")
+        self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
+        if not isinstance(self.scenario, Scenario):
+            raise ValueError(f"scenario must be a name or a Scenario, got {scenario!r}")
+        self.plant = Plant(paper_1hp_8_6() if params is None else params, tables)
+        dt = self.plant.dt
+        n_sub = control_dt / dt if control_dt > 0 else -1.0
+        if not (math.isfinite(n_sub) and n_sub >= 1 and abs(n_sub - round(n_sub)) < 1e-6):
+            raise ValueError(f"control_dt must be a positive multiple of the plant's dt = {dt} s, "
+                             f"got {control_dt!r}")
+        self.n_sub = int(round(n_sub))
+        self.control_dt = self.n_sub * dt
+        lo, hi = (float(x) for x in theta_on_range_deg)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"theta_on_range_deg must be (low, high) with low < high, got "
+                             f"{theta_on_range_deg!r}")
+        period_deg = math.degrees(self.plant.params.motor.period)
+        if not (math.isfinite(theta_off_deg) and lo < theta_off_deg < lo + period_deg):
+            raise ValueError(f"theta_off_deg must be in ({lo}, {lo + period_deg}) deg, got "
+                             f"{theta_off_deg!r}")
+        self.theta_on_range = (lo, hi)
+        self.theta_off = float(theta_off_deg)
+        weights = dict(reward_weights or {})
+        unknown = set(weights) - set(REWARD_TERMS)
+        if unknown:
+            raise ValueError(f"unknown reward_weights {sorted(unknown)}; use {REWARD_TERMS}")
+        if any(not (math.isfinite(w) and w >= 0) for w in weights.values()):
+            raise ValueError(f"reward_weights must be finite and ≥ 0, got {weights}")
+        self.weights = {k: float(weights.get(k, 0.0)) for k in REWARD_TERMS}
+        self.preview = np.asarray(preview_s, dtype=float)
+        if self.preview.shape != (3,) or not np.all(self.preview > 0):
+            raise ValueError(f"preview_s must be three positive times (s), got {preview_s!r}")
+        if not (math.isfinite(overspeed_factor) and overspeed_factor > 1):
+            raise ValueError(f"overspeed_factor must be > 1, got {overspeed_factor!r}")
+        p = self.plant.params
+        self.v_scale = 0.6
+        self.omega_scale = p.drivetrain.gear_ratio * self.v_scale / p.vehicle.r_wheel
+        self.t_scale = 3.3
+        self.i_max = p.converter.i_max
+        self.v_fault = overspeed_factor * max(self.scenario.v_max, 0.1)
+        self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(OBS_FIELDS),), np.float32)
+        self._prev_action = np.zeros(2)
+        self._last = None
+        self._steps = 0
+        self._distance = 0.0
+
+    # --- conversions ------------------------------------------------------------------------
+    def action_to_physical(self, action) -> tuple[float, float]:
+        """(θ_on in degrees, i_ref in A) of a normalised action, clipped to [−1, 1]."""
+        return self._physical(self._check_action(action))
+
+    def _physical(self, a: np.ndarray) -> tuple[float, float]:
+        lo, hi = self.theta_on_range
+        theta_on = lo + 0.5 * (a[0] + 1.0) * (hi - lo)
+        return min(theta_on, self.theta_off - 1.0), 0.5 * (a[1] + 1.0) * self.i_max
+
+    def physical_to_action(self, theta_on_deg: float, i_ref: float) -> np.ndarray:
+        """Normalised action (float32) of θ_on (deg) and i_ref (A), clipped into the space."""
+        if not (math.isfinite(theta_on_deg) and math.isfinite(i_ref)):
+            raise ValueError(f"theta_on_deg and i_ref must be finite, got {theta_on_deg!r}, "
+                             f"{i_ref!r}")
+        lo, hi = self.theta_on_range
+        a = np.array([2 * (theta_on_deg - lo) / (hi - lo) - 1, 2 * i_ref / self.i_max - 1])
+        return np.clip(a, -1, 1).astype(np.float32)
+
+    @staticmethod
+    def _check_action(action) -> np.ndarray:
+        a = np.asarray(action, dtype=float)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        a0, a1 = float(a[0]), float(a[1])
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        # plain min/max: np.clip costs microseconds on two numbers
+        return np.array([min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)])
+
+    # --- Gymnasium API ----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        theta0 = float(self.np_random.uniform(0.0, self.plant.params.motor.period))
+        self.plant.reset(v=0.0, theta=theta0)
+        self._prev_action = np.zeros(2)
+        self._last = None
+        self._steps = 0
+        self._distance = 0.0
+        self._disturbances = self.scenario.disturbances(0.0)
+        return self._observation(), self._info()
+
+    def step(self, action):
+        a = self._check_action(action)
+        theta_on, i_ref = self._physical(a)
+        f_load, offset, grade = self._disturbances
+        res, _ = self.plant.step(theta_on * DEG, self.theta_off * DEG, i_ref, self.n_sub,
+                                 f_load=f_load, grade=grade, offset=offset)
+        self._disturbances = self.scenario.disturbances(self.plant.time)
+        self._steps += 1
+        self._distance += res.distance
+        self._last = (res, theta_on, i_ref)
+        action_change = float(np.sum((a - self._prev_action) ** 2)) / 4.0
+        self._prev_action = a
+        obs = self._observation()  # sets self._v_ref at the new time
+        v, v_ref = self.plant.v, self._v_ref
+        w = self.weights
+        reward = (-abs(v_ref - v) / self.v_scale - w["i_rms"] * (res.i_rms / self.i_max) ** 2
+                  - w["ripple"] * (res.t_e_max - res.t_e_min) / self.t_scale
+                  - w["action_change"] * action_change)
+        fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
+        info = self._info()  # after _observation, which set self._v_ref
+        info["fault"] = fault
+        truncated = self._steps >= self.max_steps and fault is None
+        return obs, float(reward), fault is not None, bool(truncated), info
+
+    def _observation(self) -> np.ndarray:
+        """A fresh float32 array (Gymnasium's checker rejects a reused buffer)."""
+        t, v = self.plant.time, self.plant.v
+        speed = self.scenario.speed
+        self._v_ref = v_ref = speed(t)
+        res = self._last[0] if self._last else None
+        f_load, _, grade = self._disturbances
+        vs = self.v_scale
+        raw = np.array([
+            v / vs, v_ref / vs, (v_ref - v) / vs,
+            speed(t + self.preview[0]) / vs, speed(t + self.preview[1]) / vs,
+            speed(t + self.preview[2]) / vs,
+            self.plant.omega_m / self.omega_scale,
+            (res.t_e_mean if res else 0.0) / self.t_scale,
+            (res.i_rms if res else 0.0) / self.i_max,
+            grade / 0.1, f_load / 100.0, self._prev_action[0], self._prev_action[1]])
+        np.minimum(raw, OBS_LIMIT, out=raw)
+        np.maximum(raw, -OBS_LIMIT, out=raw)
+        return raw.astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        t = self.plant.time
+        info: dict[str, Any] = {"time": t, "v": self.plant.v, "v_ref": self._v_ref,
+                                "omega_m": self.plant.omega_m, "distance": self._distance}
+        if self._last:
+            res, theta_on, i_ref = self._last
+            info.update(theta_on_deg=theta_on, theta_off_deg=self.theta_off, i_ref=i_ref,
+                        t_e_mean=res.t_e_mean, t_e_ripple=res.t_e_max - res.t_e_min,
+                        i_rms=res.i_rms, i_peak=res.i_peak, e_dc=res.e_dc, e_cu=res.e_cu,
+                        distance_step=res.distance)
+        return info

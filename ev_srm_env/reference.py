@@ -1,0 +1,177 @@
+"""Driving scenarios: a speed reference and the disturbances along it, in SI units.
+
+A :class:`Scenario` holds breakpoints. The speed is piecewise linear; a step is two breakpoints
+at the same time, and from that time on the later value holds. The extra load force, the
+converter's angle shift and the grade are piecewise constant. Scenarios so far:
+
+* :func:`paper_cycle`: the paper's Table 1, 12 s;
+* :func:`paper_braking`: the paper's Table 2, 15 s;
+* :func:`from_arrays` and :func:`from_csv`: a user's own speed profile.
+
+Seeded random profiles and the regulation cycles (ECE-15, EUDC, NEDC) are still to come.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import NamedTuple
+
+import numpy as np
+
+DEG = math.pi / 180
+
+
+class Scenario(NamedTuple):
+    """Breakpoints of a driving scenario (SI). Build one with the functions of this module."""
+
+    name: str
+    duration: float
+    """Episode length (s)."""
+    speed_t: np.ndarray
+    """Speed breakpoint times (s), non-decreasing from 0; a repeated time is a step."""
+    speed_v: np.ndarray
+    """Reference speed at the breakpoints (m/s), ≥ 0."""
+    load_t: np.ndarray
+    """Times (s) from which each extra load force holds, increasing from 0."""
+    load_f: np.ndarray
+    """Extra load force (N), ≥ 0, opposing motion like a brake."""
+    offset_t: np.ndarray
+    """Times (s) from which each angle shift holds, increasing from 0."""
+    offset: np.ndarray
+    """Angle shift delaying the excitation (rad), as a lagging position sensor."""
+    grade_t: np.ndarray
+    """Times (s) from which each grade holds, increasing from 0."""
+    grade: np.ndarray
+    """Road grade φ (rad), positive uphill."""
+
+    def speed(self, t):
+        """Reference speed (m/s) at time ``t`` (s), a float or an array; after the end, the last
+        value."""
+        if np.ndim(t) == 0:
+            return self._speed_at(float(t))
+        return np.array([self._speed_at(x) for x in np.asarray(t, dtype=float).ravel()]).reshape(
+            np.shape(t))
+
+    def _speed_at(self, t: float) -> float:
+        tb, vb = self.speed_t, self.speed_v
+        k = int(np.searchsorted(tb, t, side="right")) - 1  # last breakpoint at or before t
+        if k < 0:
+            return float(vb[0])
+        if k >= tb.size - 1:
+            return float(vb[-1])
+        t0, t1 = tb[k], tb[k + 1]  # t1 > t0: side="right" lands on the last of equal times
+        return float(vb[k] + (t - t0) / (t1 - t0) * (vb[k + 1] - vb[k]))
+
+    def _held(self, times: np.ndarray, values: np.ndarray, t: float) -> float:
+        return float(values[max(int(np.searchsorted(times, t, side="right")) - 1, 0)])
+
+    def disturbances(self, t: float) -> tuple[float, float, float]:
+        """Extra load (N), angle shift (rad) and grade (rad) holding at time ``t`` (s)."""
+        return (self._held(self.load_t, self.load_f, t),
+                self._held(self.offset_t, self.offset, t),
+                self._held(self.grade_t, self.grade, t))
+
+    @property
+    def v_max(self) -> float:
+        """Largest reference speed (m/s)."""
+        return float(self.speed_v.max())
+
+
+def _arr(values) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0),),
+                  offset=((0.0, 0.0),), grade=((0.0, 0.0),)) -> Scenario:
+    """A validated :class:`Scenario`. ``load``, ``offset`` and ``grade`` are sequences of
+    (from time s, value) pairs in N, rad and rad. Raises ``ValueError`` naming what is wrong."""
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ValueError(f"scenario duration must be > 0 s, got {duration!r}")
+    st, sv = _arr(speed_t), _arr(speed_v)
+    if st.ndim != 1 or st.shape != sv.shape or st.size < 2:
+        raise ValueError(f"speed time and speed must be 1-D of one length ≥ 2, got shapes "
+                         f"{st.shape} and {sv.shape}")
+    if not (np.all(np.isfinite(st)) and np.all(np.isfinite(sv))):
+        raise ValueError("speed profile contains non-finite values")
+    if st[0] != 0.0 or np.any(np.diff(st) < 0):
+        raise ValueError("speed profile times must start at 0 s and never decrease")
+    if np.any(sv < 0):
+        raise ValueError(f"reference speed must be ≥ 0 m/s (forward driving), min {sv.min()}")
+    pieces = []
+    for label, pairs, minimum in (("load", load, 0.0), ("offset", offset, None),
+                                  ("grade", grade, None)):
+        table = _arr(pairs)
+        if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 1:
+            raise ValueError(f"{label} must be a sequence of (time, value) pairs")
+        times, values = table[:, 0], table[:, 1]
+        if not np.all(np.isfinite(table)) or times[0] != 0.0 or np.any(np.diff(times) <= 0):
+            raise ValueError(f"{label} times must be finite, start at 0 s and increase")
+        if minimum is not None and np.any(values < minimum):
+            raise ValueError(f"{label} values must be ≥ {minimum}, got {values.min()}")
+        if label == "grade" and np.any(np.abs(values) >= 0.5 * math.pi):
+            raise ValueError("grade values must be within (−π/2, π/2) rad")
+        pieces += [times, values]
+    return Scenario(name, float(duration), st, sv, *pieces)
+
+
+def paper_cycle() -> Scenario:
+    """The paper's Table 1, 12 s. Stopped to 1 s, a step to 0.3 m/s at 1 s and a cruise to 3.5 s,
+    a step to 0.6 m/s (the maximum velocity of eq 8) at 3.5 s and a cruise to 7 s, then a linear
+    deceleration to a stop at 11 s, held stopped to 12 s (the table says only "deceleration and
+    stopping" for 7–12 s)."""
+    return make_scenario("paper_cycle", 12.0, [0, 1, 1, 3.5, 3.5, 7, 11, 12],
+                         [0, 0, 0.3, 0.3, 0.6, 0.6, 0, 0])
+
+
+def paper_braking(cruise: float = 0.38) -> Scenario:
+    """The paper's Table 2, 15 s: stopped to 1 s, then a cruise at ``cruise`` m/s. An extra load
+    of 60 N acts over 4.5–14 s, and the angle shift delaying the excitation is 20° over 10–12 s
+    and 30° over 12–14 s.
+
+    The paper gives no cruise speed. The project's calibration puts it in 0.34–0.40 m/s, where the
+    proposed controller can still hold the speed under the 60 N load (76 N with the road load at
+    0.38 m/s, about 0.79 N·m at the motor with the drivetrain drag) while the fixed-angle one
+    sags. 0.38 m/s leaves margin at both ends; the
+    baseline controllers will confirm it.
+    """
+    return make_scenario("paper_braking", 15.0, [0, 1, 1, 15], [0, 0, cruise, cruise],
+                         load=[(0, 0), (4.5, 60), (14, 0)],
+                         offset=[(0, 0), (10, 20 * DEG), (12, 30 * DEG), (14, 0)])
+
+
+def from_arrays(time, speed, name: str = "custom") -> Scenario:
+    """A user's speed profile: times (s) from 0, non-decreasing, and speeds (m/s) ≥ 0; piecewise
+    linear, with no disturbances. The duration is the last time."""
+    t = _arr(time)
+    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+        raise ValueError("time must be a 1-D array of at least 2 finite values")
+    return make_scenario(name, float(t[-1]), t, speed)
+
+
+def from_csv(path: str | os.PathLike) -> Scenario:
+    """A user's speed profile from a CSV file with the header ``time_s,speed_mps``."""
+    path = os.fspath(path)
+    with open(path, encoding="utf-8") as fh:
+        header = [h.strip() for h in fh.readline().split(",")]
+    if header != ["time_s", "speed_mps"]:
+        raise ValueError(f"{path}: header must be 'time_s,speed_mps', got {','.join(header)!r}")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ValueError(f"{path}: unreadable numbers: {exc}") from None
+    if data.shape[1] != 2:
+        raise ValueError(f"{path}: rows must have 2 columns, got {data.shape[1]}")
+    return from_arrays(data[:, 0], data[:, 1], name=os.path.splitext(os.path.basename(path))[0])
+
+
+SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name`` (one of :data:`SCENARIOS`)."""
+    try:
+        return SCENARIOS[name]()
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; choose one of {sorted(SCENARIOS)} or pass "
+                         f"a Scenario") from None

@@ -1,0 +1,212 @@
+import copy
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
+from ev_srm_env import reference as R
+from ev_srm_env.env import EVSRMEnv
+
+SHORT = R.from_arrays([0, 0.1, 0.1, 0.4], [0, 0, 0.3, 0.3], name="short")
+
+
+@pytest.fixture()
+def env(params, tables):
+    # 1 ms control period keeps the small cases quick with the JIT disabled too
+    return EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables)
+
+
+def test_registered_under_both_ids():
+    for env_id in ("EVSRM-v0", "ev_srm_env:EVSRM-v0"):
+        env = gym.make(env_id, scenario=SHORT)
+        assert isinstance(env.unwrapped, EVSRMEnv)
+        env.close()
+
+
+def test_gymnasium_and_sb3_checkers_pass_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("EVSRM-v0", scenario=SHORT, control_dt=1e-3).unwrapped  # with its spec
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env)
+        sb3_check_env(env, warn=True)
+
+
+def _rollout(env, actions, seed=None):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, *_ = env.step(a)
+        out.append(obs)
+    return np.array(out), env.plant.state.copy()
+
+
+def test_same_seed_same_episode_and_unseeded_resets_continue_the_stream(env):
+    actions = [np.array([0.3, 0.8], np.float32)] * 20
+    a_obs, a_state = _rollout(env, actions, seed=7)
+    b_obs, b_state = _rollout(env, actions, seed=7)
+    assert np.array_equal(a_obs, b_obs) and np.array_equal(a_state, b_state)
+    # reset() without a seed draws on from the same stream: reproducible, and not a repeat
+    env.reset(seed=7)
+    first = [env.reset()[1] and env.plant.state[0] for _ in range(3)]
+    env.reset(seed=7)
+    again = [env.reset()[1] and env.plant.state[0] for _ in range(3)]
+    assert first == again and len(set(first)) == 3
+
+
+def test_bad_actions_raise_and_out_of_range_ones_clip(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3))
+    assert env.action_to_physical([5.0, -9.0]) == env.action_to_physical([1.0, -1.0])
+    theta_on, i_ref = env.action_to_physical([-1.0, 1.0])
+    assert (theta_on, i_ref) == (-15.0, 6.0)
+    assert np.allclose(env.physical_to_action(theta_on, i_ref), [-1.0, 1.0])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(control_dt=1.2345e-3), "control_dt"),
+    (dict(theta_off_deg=-20.0), "theta_off_deg"),
+    (dict(theta_on_range_deg=(10.0, -15.0)), "theta_on_range_deg"),
+    (dict(reward_weights={"speed": 1.0}), "reward_weights"),
+    (dict(reward_weights={"i_rms": -1.0}), "reward_weights"),
+    (dict(scenario="nope"), "unknown scenario"),
+    (dict(render_mode="human"), "render_mode"),
+    (dict(overspeed_factor=0.5), "overspeed_factor"),
+])
+def test_bad_arguments_raise(params, tables, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EVSRMEnv(params=params, tables=tables, **kwargs)
+
+
+@pytest.mark.slow
+def test_random_actions_with_extremes_stay_finite_and_inside_the_space(env):
+    rng = np.random.default_rng(0)
+    env.reset(seed=1)
+    corners = [np.array(c, np.float32) for c in ([-1, -1], [-1, 1], [1, 1], [1, -1])]
+    for n in range(400):
+        a = corners[n % 4] if n % 3 == 0 else rng.uniform(-1, 1, 2).astype(np.float32)
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert env.observation_space.contains(obs) and np.all(np.isfinite(obs))
+        assert isinstance(reward, float) and np.isfinite(reward)
+        assert type(terminated) is bool and type(truncated) is bool
+        if terminated or truncated:
+            env.reset()
+
+
+@pytest.mark.slow
+def test_episode_truncates_at_the_end_of_the_scenario(env):
+    env.reset(seed=0)
+    steps, truncated = 0, False
+    while not truncated:
+        _, _, terminated, truncated, info = env.step(env.physical_to_action(-5.0, 4.0))
+        assert not terminated
+        steps += 1
+    assert steps == 400 and info["time"] == pytest.approx(0.4)
+
+
+def test_reward_is_zero_while_tracking_a_standstill_and_weights_penalise(params, tables):
+    env = EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables)
+    env.reset(seed=0)
+    _, reward, *_ = env.step(env.physical_to_action(0.0, 0.0))
+    assert reward == 0.0
+    weighted = EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables,
+                        reward_weights={"i_rms": 1.0, "action_change": 1.0})
+    weighted.reset(seed=0)
+    _, reward, *_ = weighted.step(weighted.physical_to_action(0.0, 6.0))
+    assert reward < 0.0
+
+
+def test_overspeed_terminates_with_the_reason(params, tables):
+    slow = R.from_arrays([0, 2.0], [0.05, 0.05], name="creep")
+    env = EVSRMEnv(scenario=slow, control_dt=5e-3, params=params, tables=tables)
+    env.reset(seed=0)
+    for _ in range(400):
+        _, _, terminated, truncated, info = env.step(env.physical_to_action(-5.0, 6.0))
+        if terminated:
+            break
+    assert terminated and info["fault"] == "overspeed" and not truncated
+
+
+def test_info_carries_the_physical_quantities(env):
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(env.physical_to_action(-5.0, 5.0))
+    for key in ("time", "v", "v_ref", "omega_m", "theta_on_deg", "theta_off_deg", "i_ref",
+                "t_e_mean", "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance"):
+        assert key in info and np.isfinite(info[key])
+    assert info["theta_on_deg"] == pytest.approx(-5.0) and info["theta_off_deg"] == 25.0
+
+
+def test_env_pickles_and_deep_copies_mid_episode(env):
+    env.reset(seed=3)
+    for _ in range(10):
+        env.step(env.physical_to_action(-5.0, 5.0))
+    for clone in (lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy):
+        twin = clone(env)
+        a = env.physical_to_action(0.0, 3.0)
+        assert np.array_equal(twin.step(a)[0], env.step(a)[0])
+
+
+@pytest.mark.slow
+def test_common_wrappers_work(params, tables):
+    base = EVSRMEnv(scenario=SHORT, control_dt=5e-3, params=params, tables=tables)
+    env = gym.wrappers.RecordEpisodeStatistics(
+        gym.wrappers.NormalizeObservation(gym.wrappers.TimeLimit(base, max_episode_steps=50)))
+    env.reset(seed=0)
+    done, steps = False, 0
+    while not done:
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        done = terminated or truncated
+        steps += 1
+    assert steps == 50 and info["episode"]["l"] == 50
+
+
+def test_paper_scenarios_are_what_their_docstrings_say():
+    cycle = R.paper_cycle()
+    assert cycle.duration == 12.0
+    assert cycle.speed([0.5, 1.0, 2.0, 3.5, 5.0, 9.0, 11.5]).tolist() == pytest.approx(
+        [0.0, 0.3, 0.3, 0.6, 0.6, 0.3, 0.0])
+    braking = R.paper_braking()
+    assert braking.duration == 15.0 and braking.speed(5.0) == pytest.approx(0.38)
+    deg = np.pi / 180
+    expected = {3.0: (0, 0), 5.0: (60, 0), 11.0: (60, 20 * deg), 13.0: (60, 30 * deg),
+                14.5: (0, 0)}
+    for t, (load, offset) in expected.items():
+        f, o, g = braking.disturbances(t)
+        assert (f, g) == (load, 0.0) and o == pytest.approx(offset)
+
+
+def test_user_profiles_are_validated(tmp_path):
+    with pytest.raises(ValueError, match="never decrease"):
+        R.from_arrays([0, 2, 1], [0, 1, 1])
+    with pytest.raises(ValueError, match="≥ 0"):
+        R.from_arrays([0, 1], [0, -0.1])
+    with pytest.raises(ValueError, match="non-finite"):
+        R.from_arrays([0, 1], [0, np.nan])
+    path = tmp_path / "drive.csv"
+    path.write_text("time_s,speed_mps\n0,0\n1,0.2\n3,0.2\n")
+    profile = R.from_csv(path)
+    assert profile.duration == 3.0 and profile.speed(0.5) == pytest.approx(0.1)
+    (tmp_path / "bad.csv").write_text("t,v\n0,0\n")
+    with pytest.raises(ValueError, match="header"):
+        R.from_csv(tmp_path / "bad.csv")
+
+
+def test_observation_fields_hold_the_state_the_reference_and_the_last_action(env):
+    env.reset(seed=0)
+    a = np.array([0.25, -0.5], np.float32)
+    for _ in range(150):  # into the 0.3 m/s step at 0.1 s
+        obs, *_ = env.step(a)
+    v, t = env.plant.v, env.plant.time
+    assert obs[0] == pytest.approx(v / 0.6, rel=1e-5)
+    assert obs[1] == pytest.approx(SHORT.speed(t) / 0.6, rel=1e-5)
+    assert obs[2] == pytest.approx((SHORT.speed(t) - v) / 0.6, rel=1e-4, abs=1e-6)
+    assert obs[3] == pytest.approx(SHORT.speed(t + 0.1) / 0.6, rel=1e-5)
+    assert obs[11:13].tolist() == pytest.approx(a.tolist())
