@@ -43,8 +43,8 @@ class EVSRMEnv(gym.Env):
     | 1     | i_ref   | A    | 0                 | converter limit   |
 
     Defaults: θ_on from −15° (an advance before the unaligned position) to 10°, i_ref from 0 to
-    6 A. θ_off is 25° by default (the paper's proposed controller); θ_on is also limited to
-    θ_off − 1° so the window never closes.
+    6 A. θ_off is 25° by default (the paper's proposed controller) and must be at least 1° past
+    the largest θ_on, so the window never closes.
 
     ## Observation Space
 
@@ -77,7 +77,8 @@ class EVSRMEnv(gym.Env):
 
     ## Episode End
 
-    * Truncation at the end of the scenario (``duration / control_dt`` steps).
+    * Truncation at the end of the scenario (``duration / control_dt`` steps). Time is the step
+      count × control_dt, so a scenario's breakpoints take effect exactly at their step.
     * Termination on a fault: over-speed (v > ``overspeed_factor`` × the scenario's top
       reference) or running away backwards (v < −0.2 m/s). ``info["fault"]`` names it.
 
@@ -122,9 +123,13 @@ class EVSRMEnv(gym.Env):
             raise ValueError(f"theta_on_range_deg must be (low, high) with low < high, got "
                              f"{theta_on_range_deg!r}")
         period_deg = math.degrees(self.plant.params.motor.period)
-        if not (math.isfinite(theta_off_deg) and lo < theta_off_deg < lo + period_deg):
-            raise ValueError(f"theta_off_deg must be in ({lo}, {lo + period_deg}) deg, got "
-                             f"{theta_off_deg!r}")
+        if max(abs(lo), abs(hi)) > period_deg:
+            raise ValueError(f"theta_on_range_deg must lie within ±{period_deg:.6g} deg (one "
+                             f"electrical period), got {theta_on_range_deg!r}")
+        if not (math.isfinite(theta_off_deg) and hi + 1.0 <= theta_off_deg < lo + period_deg):
+            raise ValueError(f"theta_off_deg must be in [{hi + 1.0}, {lo + period_deg}) deg: at "
+                             f"least 1° after the largest θ_on and less than one period after "
+                             f"the smallest, got {theta_off_deg!r}")
         self.theta_on_range = (lo, hi)
         self.theta_off = float(theta_off_deg)
         weights = dict(reward_weights or {})
@@ -135,8 +140,9 @@ class EVSRMEnv(gym.Env):
             raise ValueError(f"reward_weights must be finite and ≥ 0, got {weights}")
         self.weights = {k: float(weights.get(k, 0.0)) for k in REWARD_TERMS}
         self.preview = np.asarray(preview_s, dtype=float)
-        if self.preview.shape != (3,) or not np.all(self.preview > 0):
-            raise ValueError(f"preview_s must be three positive times (s), got {preview_s!r}")
+        if (self.preview.shape != (3,) or not np.all(np.isfinite(self.preview))
+                or not np.all((self.preview > 0) & (self.preview <= 10.0))):
+            raise ValueError(f"preview_s must be three times in (0, 10] s, got {preview_s!r}")
         if not (math.isfinite(overspeed_factor) and overspeed_factor > 1):
             raise ValueError(f"overspeed_factor must be > 1, got {overspeed_factor!r}")
         p = self.plant.params
@@ -150,8 +156,10 @@ class EVSRMEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(OBS_FIELDS),), np.float32)
         self._prev_action = np.zeros(2)
         self._last = None
-        self._steps = 0
+        self._steps = -1  # no episode yet: reset() first
         self._distance = 0.0
+        self._v_ref = 0.0
+        self._disturbances = self.scenario.disturbances(0.0)
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> tuple[float, float]:
@@ -160,8 +168,8 @@ class EVSRMEnv(gym.Env):
 
     def _physical(self, a: np.ndarray) -> tuple[float, float]:
         lo, hi = self.theta_on_range
-        theta_on = lo + 0.5 * (a[0] + 1.0) * (hi - lo)
-        return min(theta_on, self.theta_off - 1.0), 0.5 * (a[1] + 1.0) * self.i_max
+        return (float(lo + 0.5 * (a[0] + 1.0) * (hi - lo)),
+                float(0.5 * (a[1] + 1.0) * self.i_max))
 
     def physical_to_action(self, theta_on_deg: float, i_ref: float) -> np.ndarray:
         """Normalised action (float32) of θ_on (deg) and i_ref (A), clipped into the space."""
@@ -193,16 +201,22 @@ class EVSRMEnv(gym.Env):
         self._steps = 0
         self._distance = 0.0
         self._disturbances = self.scenario.disturbances(0.0)
-        return self._observation(), self._info()
+        obs = self._observation()
+        info = self._info()
+        f_load, offset, grade = self._disturbances
+        info.update(fault=None, f_load=f_load, offset_deg=offset / DEG, grade=grade)
+        return obs, info
 
     def step(self, action):
+        if self._steps < 0:
+            raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
         theta_on, i_ref = self._physical(a)
-        f_load, offset, grade = self._disturbances
+        f_load, offset, grade = self._disturbances  # in force during this step
         res, _ = self.plant.step(theta_on * DEG, self.theta_off * DEG, i_ref, self.n_sub,
                                  f_load=f_load, grade=grade, offset=offset)
-        self._disturbances = self.scenario.disturbances(self.plant.time)
         self._steps += 1
+        self._disturbances = self.scenario.disturbances(self._time)
         self._distance += res.distance
         self._last = (res, theta_on, i_ref)
         action_change = float(np.sum((a - self._prev_action) ** 2)) / 4.0
@@ -215,13 +229,19 @@ class EVSRMEnv(gym.Env):
                   - w["action_change"] * action_change)
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
         info = self._info()  # after _observation, which set self._v_ref
-        info["fault"] = fault
+        info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
         truncated = self._steps >= self.max_steps and fault is None
         return obs, float(reward), fault is not None, bool(truncated), info
 
+    @property
+    def _time(self) -> float:
+        """Episode time on the control grid (s): step count × control_dt, exact at breakpoints
+        (a clock summed sub-step by sub-step could land a breakpoint one step late)."""
+        return max(self._steps, 0) * self.control_dt
+
     def _observation(self) -> np.ndarray:
         """A fresh float32 array (Gymnasium's checker rejects a reused buffer)."""
-        t, v = self.plant.time, self.plant.v
+        t, v = self._time, self.plant.v
         speed = self.scenario.speed
         self._v_ref = v_ref = speed(t)
         res = self._last[0] if self._last else None
@@ -240,8 +260,7 @@ class EVSRMEnv(gym.Env):
         return raw.astype(np.float32)
 
     def _info(self) -> dict[str, Any]:
-        t = self.plant.time
-        info: dict[str, Any] = {"time": t, "v": self.plant.v, "v_ref": self._v_ref,
+        info: dict[str, Any] = {"time": self._time, "v": self.plant.v, "v_ref": self._v_ref,
                                 "omega_m": self.plant.omega_m, "distance": self._distance}
         if self._last:
             res, theta_on, i_ref = self._last

@@ -65,7 +65,12 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
         env.step(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.inf, 0.0]))
     assert env.action_to_physical([5.0, -9.0]) == env.action_to_physical([1.0, -1.0])
+    # clipped in step as well: the same episode as with the clipped action
+    twin = copy.deepcopy(env)
+    assert np.array_equal(env.step([5.0, -9.0])[0], twin.step([1.0, -1.0])[0])
     theta_on, i_ref = env.action_to_physical([-1.0, 1.0])
     assert (theta_on, i_ref) == (-15.0, 6.0)
     assert np.allclose(env.physical_to_action(theta_on, i_ref), [-1.0, 1.0])
@@ -80,6 +85,9 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
     (dict(scenario="nope"), "unknown scenario"),
     (dict(render_mode="human"), "render_mode"),
     (dict(overspeed_factor=0.5), "overspeed_factor"),
+    (dict(theta_on_range_deg=(-70.0, 10.0), theta_off_deg=-15.0), "theta_on_range_deg"),
+    (dict(theta_off_deg=5.0), "theta_off_deg"),          # inside the θ_on range
+    (dict(preview_s=(0.1, 0.2, float("inf"))), "preview_s"),
 ])
 def test_bad_arguments_raise(params, tables, kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -112,16 +120,19 @@ def test_episode_truncates_at_the_end_of_the_scenario(env):
     assert steps == 400 and info["time"] == pytest.approx(0.4)
 
 
-def test_reward_is_zero_while_tracking_a_standstill_and_weights_penalise(params, tables):
-    env = EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables)
+def _first_reward(params, tables, theta_on, i_ref, **weights):
+    env = EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables,
+                   reward_weights=weights)
     env.reset(seed=0)
-    _, reward, *_ = env.step(env.physical_to_action(0.0, 0.0))
-    assert reward == 0.0
-    weighted = EVSRMEnv(scenario=SHORT, control_dt=1e-3, params=params, tables=tables,
-                        reward_weights={"i_rms": 1.0, "action_change": 1.0})
-    weighted.reset(seed=0)
-    _, reward, *_ = weighted.step(weighted.physical_to_action(0.0, 6.0))
-    assert reward < 0.0
+    return env.step(env.physical_to_action(theta_on, i_ref))[1]
+
+
+def test_reward_is_zero_while_tracking_a_standstill_and_each_weight_penalises(params, tables):
+    # v_ref = 0 and no current: perfect tracking
+    assert _first_reward(params, tables, 0.0, 0.0) == 0.0
+    base = _first_reward(params, tables, -5.0, 6.0)
+    for term in ("i_rms", "ripple", "action_change"):
+        assert _first_reward(params, tables, -5.0, 6.0, **{term: 1.0}) < base - 1e-5, term
 
 
 def test_overspeed_terminates_with_the_reason(params, tables):
@@ -210,3 +221,25 @@ def test_observation_fields_hold_the_state_the_reference_and_the_last_action(env
     assert obs[2] == pytest.approx((SHORT.speed(t) - v) / 0.6, rel=1e-4, abs=1e-6)
     assert obs[3] == pytest.approx(SHORT.speed(t + 0.1) / 0.6, rel=1e-5)
     assert obs[11:13].tolist() == pytest.approx(a.tolist())
+
+
+def test_step_before_reset_is_refused(params, tables):
+    env = EVSRMEnv(scenario=SHORT, params=params, tables=tables)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2, np.float32))
+
+
+@pytest.mark.slow
+def test_scenario_events_reach_the_plant_exactly_at_their_step(params, tables):
+    """paper_braking at 5 ms: the reference step at 1 s shows at step 200, the 60 N load acts
+    from step 901 (4.5 s), the 20° and 30° shifts from steps 2001 and 2401."""
+    env = EVSRMEnv(scenario="paper_braking", params=params, tables=tables)
+    env.reset(seed=0)
+    seen = {}
+    for n in range(1, 2402):
+        obs, _, _, _, info = env.step(env.physical_to_action(-5.0, 3.0))
+        seen[n] = (obs[1] * 0.6, info["f_load"], info["offset_deg"])
+    assert seen[199][0] == 0.0 and seen[200][0] == pytest.approx(0.38)
+    assert seen[900][1] == 0.0 and seen[901][1] == 60.0
+    assert seen[2000][2] == 0.0 and seen[2001][2] == pytest.approx(20.0)
+    assert seen[2400][2] == pytest.approx(20.0) and seen[2401][2] == pytest.approx(30.0)

@@ -329,14 +329,17 @@ def test_undamped_shaft_keeps_its_energy_bounded(params, tables):
 
 def test_splitting_a_run_into_calls_changes_nothing(plant):
     """With n_sub a multiple of mech_every, one call of 5000 sub-steps and ten of 500 give the
-    same trajectory, bit for bit (the kernel docstring's promise to the env)."""
+    same trajectory, bit for bit (the kernel docstring's promise to the env); the clock, which
+    each call advances by n_sub·dt, agrees to rounding."""
     plant.reset(v=0.2)
     plant.step(-5 * DEG, 25 * DEG, 5.0, 5000)
     whole = plant.state.copy()
     plant.reset(v=0.2)
     for _ in range(10):
         plant.step(-5 * DEG, 25 * DEG, 5.0, 500)
-    assert np.array_equal(plant.state, whole)
+    physical = np.arange(whole.size) != L.X_TIME
+    assert np.array_equal(plant.state[physical], whole[physical])
+    assert plant.time == pytest.approx(whole[L.X_TIME], rel=1e-14)
 
 
 def test_plant_pickles_and_copies_with_its_state(plant):

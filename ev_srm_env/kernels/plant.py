@@ -173,6 +173,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     v = x[X_V]
     dist = x[X_DIST]
     time = x[X_TIME]
+    time0 = time
     dist0 = dist
     k_cell = np.zeros(q, np.uint64)  # cached flux column per phase (any start is valid)
     modes = np.empty(q, np.int64)  # converter modes, integers for the call (floats in x)
@@ -320,7 +321,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     x[X_TWIST] = twist
     x[X_V] = v
     x[X_DIST] = dist
-    x[X_TIME] = time
+    x[X_TIME] = time0 + n_sub * dt  # exact: summing the blocks' steps would drift
 
     inv_n = 1.0 / max(n_sub, 1)
     mean_t = sum_t * inv_n
