@@ -6,9 +6,11 @@ converter's angle shift and the grade are piecewise constant. Scenarios so far:
 
 * :func:`paper_cycle`: the paper's Table 1, 12 s;
 * :func:`paper_braking`: the paper's Table 2, 15 s;
+* :func:`ece15`, :func:`eudc`, :func:`nedc`: the regulation cycles, from their breakpoints,
+  scaled to the vehicle;
 * :func:`from_arrays` and :func:`from_csv`: a user's own speed profile.
 
-Seeded random profiles and the regulation cycles (ECE-15, EUDC, NEDC) are still to come.
+Seeded random profiles are still to come.
 """
 
 from __future__ import annotations
@@ -165,7 +167,60 @@ def from_csv(path: str | os.PathLike) -> Scenario:
     return from_arrays(data[:, 0], data[:, 1], name=os.path.splitext(os.path.basename(path))[0])
 
 
-SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking}
+# --- regulation cycles (UN ECE R83 / Directive 70/220/EEC), (time s, speed km/h) ------------
+# ECE-15 elementary urban cycle, 195 s. Gear changes hold the speed, except the one at 176–178 s,
+# which already decelerates: the following −0.86 m/s² over 7 s ends at 10 km/h only from
+# 10 + 0.86·7·3.6 = 31.67 km/h. The phases then add up to 1.014 km (the regulation: 1.013 km).
+_ECE15 = ((0, 0), (11, 0), (15, 15), (23, 15), (25, 10), (28, 0), (49, 0), (54, 15), (56, 15),
+          (61, 32), (85, 32), (93, 10), (96, 0), (117, 0), (122, 15), (124, 15), (133, 35),
+          (135, 35), (143, 50), (155, 50), (163, 35), (176, 35), (178, 10 + 0.86 * 7 * 3.6),
+          (185, 10), (188, 0), (195, 0))
+# EUDC extra-urban cycle, 400 s, 6.955 km, 120 km/h
+_EUDC = ((0, 0), (20, 0), (25, 15), (27, 15), (36, 35), (38, 35), (46, 50), (48, 50), (61, 70),
+         (111, 70), (119, 50), (188, 50), (201, 70), (251, 70), (286, 100), (316, 100),
+         (336, 120), (346, 120), (362, 80), (370, 50), (380, 0), (400, 0))
+
+
+def _regulation(name: str, points, v_top: float, speed_scale: float | None,
+                time_scale: float | None) -> Scenario:
+    """The cycle scaled: v(t) = k_v·v_reg(t/k_t), with k_v = ``speed_scale`` (default: the
+    cycle's top speed maps to ``v_top`` m/s) and k_t = ``time_scale`` (default k_v, kinematic
+    scaling, which keeps the regulation's accelerations)."""
+    t, v_kmh = np.array(points, dtype=float).T
+    v = v_kmh / 3.6
+    k_v = v_top / v.max() if speed_scale is None else float(speed_scale)
+    k_t = k_v if time_scale is None else float(time_scale)
+    if not (math.isfinite(k_v) and k_v > 0 and math.isfinite(k_t) and k_t > 0):
+        raise ValueError(f"speed_scale and time_scale must be > 0, got {speed_scale!r}, "
+                         f"{time_scale!r}")
+    return make_scenario(name, float(t[-1] * k_t), t * k_t, v * k_v)
+
+
+def ece15(v_top: float = 0.6, speed_scale: float | None = None,
+          time_scale: float | None = None) -> Scenario:
+    """ECE-15 urban cycle (195 s, 1.013 km, 50 km/h in the regulation), scaled to the vehicle:
+    by default 50 km/h becomes ``v_top`` (eq 8's 0.6 m/s) and time scales alike (kinematic)."""
+    return _regulation("ece15", _ECE15, v_top, speed_scale, time_scale)
+
+
+def eudc(v_top: float = 0.6, speed_scale: float | None = None,
+         time_scale: float | None = None) -> Scenario:
+    """EUDC extra-urban cycle (400 s, 6.955 km, 120 km/h), scaled as :func:`ece15`."""
+    return _regulation("eudc", _EUDC, v_top, speed_scale, time_scale)
+
+
+def nedc(v_top: float = 0.6, speed_scale: float | None = None,
+         time_scale: float | None = None) -> Scenario:
+    """NEDC = 4 × ECE-15 + EUDC (1180 s, 11.007 km, 120 km/h), scaled as :func:`ece15`."""
+    points = []
+    for n in range(4):
+        points += [(t + 195 * n, v) for t, v in _ECE15[(1 if n else 0):]]
+    points += [(t + 780, v) for t, v in _EUDC[1:]]
+    return _regulation("nedc", points, v_top, speed_scale, time_scale)
+
+
+SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking, "ece15": ece15,
+             "eudc": eudc, "nedc": nedc}
 
 
 def get_scenario(name: str) -> Scenario:

@@ -243,3 +243,32 @@ def test_scenario_events_reach_the_plant_exactly_at_their_step(params, tables):
     assert seen[900][1] == 0.0 and seen[901][1] == 60.0
     assert seen[2000][2] == 0.0 and seen[2001][2] == pytest.approx(20.0)
     assert seen[2400][2] == pytest.approx(20.0) and seen[2401][2] == pytest.approx(30.0)
+
+
+def _distance(scenario):
+    return float(np.trapezoid(scenario.speed_v, scenario.speed_t))
+
+
+@pytest.mark.parametrize("make, seconds, km, kmh", [
+    (R.ece15, 195.0, 1.013, 50.0), (R.eudc, 400.0, 6.955, 120.0), (R.nedc, 1180.0, 11.007, 120.0)])
+def test_regulation_cycles_match_the_regulation(make, seconds, km, kmh):
+    unscaled = make(speed_scale=1.0, time_scale=1.0)  # the regulation's own speeds and times
+    assert unscaled.duration == seconds
+    assert _distance(unscaled) / 1000 == pytest.approx(km, rel=2e-3)
+    assert unscaled.v_max * 3.6 == pytest.approx(kmh)
+
+
+def test_kinematic_scaling_keeps_the_accelerations():
+    reg = R.ece15(speed_scale=1.0, time_scale=1.0)
+    scaled = R.ece15()  # top speed to 0.6 m/s, time alike
+    assert scaled.v_max == pytest.approx(0.6)
+    assert scaled.duration == pytest.approx(195.0 * 0.6 / (50 / 3.6))
+
+    def accels(s):
+        dt = np.diff(s.speed_t)
+        return np.diff(s.speed_v)[dt > 0] / dt[dt > 0]
+
+    assert np.allclose(accels(scaled), accels(reg))
+    assert np.max(accels(reg)) == pytest.approx(15 / 3.6 / 4, rel=1e-6)  # 1.04 m/s², phase 2
+    with pytest.raises(ValueError, match="speed_scale"):
+        R.ece15(speed_scale=-1.0)
