@@ -12,7 +12,7 @@ from gymnasium import spaces
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
-from .reference import Scenario, get_scenario
+from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
 
 DEG = math.pi / 180
 OBS_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
@@ -73,44 +73,71 @@ class EVSRMEnv(gym.Env):
 
     ## Starting State
 
-    At rest, no flux, the rotor angle uniform over one rotor pole pitch from ``np_random``.
+    At rest, no flux, the rotor angle uniform over one rotor pole pitch from ``np_random``. With
+    the ``random`` scenario (the default, for training) each reset also draws a new speed profile
+    (:func:`~ev_srm_env.reference.random_scenario`), and with ``randomize`` the switches
+    ``grade`` and ``load`` (random grade and extra-load events), ``mass`` (×0.8–1.2) and ``wind``
+    (head-wind ±3 m/s), all from ``np_random``.
 
     ## Episode End
 
-    * Truncation at the end of the scenario (``duration / control_dt`` steps). Time is the step
+    * Truncation at the end of the scenario (``duration / control_dt`` steps; ``episode_s`` for
+      the random scenario). Time is the step
       count × control_dt, so a scenario's breakpoints take effect exactly at their step.
     * Termination on a fault: over-speed (v > ``overspeed_factor`` × the scenario's top
       reference) or running away backwards (v < −0.2 m/s). ``info["fault"]`` names it.
 
     ## Arguments
 
-    ``gymnasium.make("EVSRM-v0", scenario="paper_cycle", control_dt=5e-3, theta_off_deg=25.0,
+    ``gymnasium.make("EVSRM-v0", scenario="random", control_dt=5e-3, theta_off_deg=25.0,
     theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
-    params=None, tables=None, overspeed_factor=2.0)``. ``scenario`` is a name from
+    params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=())``.
+    ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
     ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
 
     ## Version History
 
-    * v0: initial version (under construction: rendering, the random scenario and regulation
-      cycles are still to come).
+    * v0: initial version (under construction: rendering, trajectory export and the braking
+      action are still to come).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
 
-    def __init__(self, scenario: str | Scenario = "paper_cycle", control_dt: float = 5e-3,
+    def __init__(self, scenario: str | Scenario = "random", control_dt: float = 5e-3,
                  theta_off_deg: float = 25.0,
                  theta_on_range_deg: tuple[float, float] = (-15.0, 10.0),
                  reward_weights: dict[str, float] | None = None,
                  preview_s: tuple[float, float, float] = (0.1, 0.2, 0.3),
                  params: PlantParams | None = None, tables: MagneticTables | None = None,
-                 overspeed_factor: float = 2.0, render_mode: str | None = None):
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported yet (none are)")
-        self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
+                 overspeed_factor: float = 2.0, episode_s: float = 20.0,
+                 randomize: tuple[str, ...] = (), render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
+                             f" got {render_mode!r}")
+        self.render_mode = render_mode
+        self._history: list[tuple[float, ...]] = []
+        self._trace = None
+        self._figure = None
+        self.random = scenario == "random"
+        unknown = set(randomize) - set(RANDOMIZE)
+        if unknown:
+            raise ValueError(f"unknown randomize switches {sorted(unknown)}; use {RANDOMIZE}")
+        if randomize and not self.random:
+            raise ValueError("randomize applies to the 'random' scenario only")
+        self.randomize = tuple(randomize)
+        if not (isinstance(episode_s, (int, float)) and math.isfinite(episode_s)
+                and episode_s >= 1.0):
+            raise ValueError(f"episode_s must be ≥ 1 s, got {episode_s!r}")
+        self.episode_s = float(episode_s)
+        if self.random:  # a placeholder until reset draws the episode's profile
+            self.scenario = random_scenario(np.random.default_rng(0), self.episode_s)
+        else:
+            self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
         if not isinstance(self.scenario, Scenario):
             raise ValueError(f"scenario must be a name or a Scenario, got {scenario!r}")
         self.plant = Plant(paper_1hp_8_6() if params is None else params, tables)
+        self.base_params = self.plant.params
         dt = self.plant.dt
         n_sub = control_dt / dt if control_dt > 0 else -1.0
         if not (math.isfinite(n_sub) and n_sub >= 1 and abs(n_sub - round(n_sub)) < 1e-6):
@@ -150,8 +177,8 @@ class EVSRMEnv(gym.Env):
         self.omega_scale = p.drivetrain.gear_ratio * self.v_scale / p.vehicle.r_wheel
         self.t_scale = 3.3
         self.i_max = p.converter.i_max
-        self.v_fault = overspeed_factor * max(self.scenario.v_max, 0.1)
-        self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
+        self.overspeed_factor = float(overspeed_factor)
+        self._set_limits()
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(OBS_FIELDS),), np.float32)
         self._prev_action = np.zeros(2)
@@ -160,6 +187,10 @@ class EVSRMEnv(gym.Env):
         self._distance = 0.0
         self._v_ref = 0.0
         self._disturbances = self.scenario.disturbances(0.0)
+
+    def _set_limits(self) -> None:
+        self.v_fault = self.overspeed_factor * max(self.scenario.v_max, 0.1)
+        self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> tuple[float, float]:
@@ -194,13 +225,25 @@ class EVSRMEnv(gym.Env):
     # --- Gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        theta0 = float(self.np_random.uniform(0.0, self.plant.params.motor.period))
+        rng = self.np_random
+        if self.random:
+            self.scenario = random_scenario(rng, self.episode_s, randomize=self.randomize)
+            self._set_limits()
+            veh = self.base_params.vehicle
+            if "mass" in self.randomize or "wind" in self.randomize:
+                veh = veh._replace(
+                    mass=veh.mass * float(rng.uniform(0.8, 1.2)) if "mass" in self.randomize
+                    else veh.mass,
+                    v_wind=float(rng.uniform(-3.0, 3.0)) if "wind" in self.randomize else 0.0)
+                self.plant.set_params(self.base_params._replace(vehicle=veh))
+        theta0 = float(rng.uniform(0.0, self.plant.params.motor.period))
         self.plant.reset(v=0.0, theta=theta0)
         self._prev_action = np.zeros(2)
         self._last = None
         self._steps = 0
         self._distance = 0.0
         self._disturbances = self.scenario.disturbances(0.0)
+        self._history, self._trace = [], None
         obs = self._observation()
         info = self._info()
         f_load, offset, grade = self._disturbances
@@ -213,8 +256,9 @@ class EVSRMEnv(gym.Env):
         a = self._check_action(action)
         theta_on, i_ref = self._physical(a)
         f_load, offset, grade = self._disturbances  # in force during this step
-        res, _ = self.plant.step(theta_on * DEG, self.theta_off * DEG, i_ref, self.n_sub,
-                                 f_load=f_load, grade=grade, offset=offset)
+        res, trace = self.plant.step(theta_on * DEG, self.theta_off * DEG, i_ref, self.n_sub,
+                                     f_load=f_load, grade=grade, offset=offset,
+                                     trace_every=10 if self.render_mode else 0)
         self._steps += 1
         self._disturbances = self.scenario.disturbances(self._time)
         self._distance += res.distance
@@ -230,6 +274,11 @@ class EVSRMEnv(gym.Env):
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
         info = self._info()  # after _observation, which set self._v_ref
         info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
+        if self.render_mode:
+            self._trace = trace
+            self._history.append((self._time, v, v_ref, theta_on, i_ref, res.t_e_mean, res.i_rms))
+            if self.render_mode == "human":
+                self.render()
         truncated = self._steps >= self.max_steps and fault is None
         return obs, float(reward), fault is not None, bool(truncated), info
 
@@ -269,3 +318,56 @@ class EVSRMEnv(gym.Env):
                         i_rms=res.i_rms, i_peak=res.i_peak, e_dc=res.e_dc, e_cu=res.e_cu,
                         distance_step=res.distance)
         return info
+
+    # --- rendering ---------------------------------------------------------------------------
+    def render(self):
+        """The dashboard: speed against reference, the phase currents of the last control period,
+        the turn-on angle and current reference, the torque. ``rgb_array`` returns it as an
+        (H, W, 3) uint8 array; ``human`` shows it in a window. matplotlib is imported here only.
+        """
+        if self.render_mode is None:
+            return None
+        import matplotlib
+
+        if self.render_mode == "rgb_array":
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        if self._figure is None:
+            self._figure = plt.figure(figsize=(8, 5), dpi=80)
+        fig = self._figure
+        fig.clf()
+        ax = fig.subplots(2, 2)
+        hist = np.array(self._history) if self._history else np.zeros((0, 7))
+        t = hist[:, 0]
+        ax[0, 0].plot(t, hist[:, 2], "k--", lw=1, label="reference")
+        ax[0, 0].plot(t, hist[:, 1], label="vehicle")
+        ax[0, 0].set(title="speed (m/s)", xlim=(0, self.scenario.duration))
+        ax[0, 0].legend(fontsize=7, loc="upper right")
+        if self._trace is not None and len(self._trace):
+            q = self.plant.phases
+            tr_ms = (self._trace[:, 0] - self._trace[0, 0]) * 1e3
+            for k in range(q):
+                ax[0, 1].plot(tr_ms, self._trace[:, 5 + k], lw=1, label=f"phase {k + 1}")
+            ax[0, 1].legend(fontsize=6, loc="upper right")
+        ax[0, 1].set(title="phase currents, last period (A)", xlabel="ms")
+        ax[1, 0].plot(t, hist[:, 3], label="θ_on (deg)")
+        ax[1, 0].plot(t, hist[:, 4], label="i_ref (A)")
+        ax[1, 0].set(title="actions", xlabel="time (s)", xlim=(0, self.scenario.duration))
+        ax[1, 0].legend(fontsize=7, loc="upper right")
+        ax[1, 1].plot(t, hist[:, 5])
+        ax[1, 1].set(title="mean torque (N·m)", xlabel="time (s)",
+                     xlim=(0, self.scenario.duration))
+        fig.tight_layout()
+        fig.canvas.draw()
+        if self.render_mode == "human":
+            plt.pause(0.001)
+            return None
+        return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+
+    def close(self):
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None

@@ -118,6 +118,16 @@ class Plant:
         self._no_trace = np.zeros((0, L.trace_width(self.phases)))
         self.reset()
 
+    def set_params(self, params: PlantParams) -> None:
+        """Swap the drivetrain, vehicle or converter parameters (domain randomisation); the motor
+        and the numerical settings must stay, since the tables were built for them."""
+        params = params.check()
+        if params.motor != self.params.motor or params.sim != self.params.sim:
+            raise ValueError("set_params cannot change the motor or the sim settings: the "
+                             "magnetic tables and buffers were built for them; make a new Plant")
+        self.params = params
+        self.p[:] = pack_params(params)
+
     def reset(self, v: float = 0.0, theta: float = 0.0) -> None:
         """Rest state with vehicle velocity ``v`` (m/s), the motor turning with it (eqs 11, 16),
         no flux, and rotor angle ``theta`` (rad)."""

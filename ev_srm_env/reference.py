@@ -10,7 +10,9 @@ converter's angle shift and the grade are piecewise constant. Scenarios so far:
   scaled to the vehicle;
 * :func:`from_arrays` and :func:`from_csv`: a user's own speed profile.
 
-Seeded random profiles are still to come.
+* :func:`random_scenario`: seeded random profiles within the vehicle's limits (steps, ramps,
+  cruises, stops), optionally with random grade and extra-load events (the env's ``random``
+  scenario, drawn from its ``np_random``).
 """
 
 from __future__ import annotations
@@ -217,6 +219,65 @@ def nedc(v_top: float = 0.6, speed_scale: float | None = None,
         points += [(t + 195 * n, v) for t, v in _ECE15[(1 if n else 0):]]
     points += [(t + 780, v) for t, v in _EUDC[1:]]
     return _regulation("nedc", points, v_top, speed_scale, time_scale)
+
+
+RANDOMIZE = ("grade", "load", "wind", "mass")
+
+
+def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: float = 0.6,
+                    a_max: float = 1.0, randomize: tuple[str, ...] = ()) -> Scenario:
+    """A random driving profile of ``duration`` s drawn from ``rng`` (the env's ``np_random``).
+
+    Stopped for 0.2–1 s, then segments of 0.5–3 s, each one of the following:
+    - a step to a new speed;
+    - a ramp to a new speed at 0.1–``a_max`` m/s²;
+    - a cruise at the current speed;
+    - a stop (20 % of segments).
+    New speeds are uniform in [0.05, ``v_top``] m/s.
+
+    ``randomize`` may name ``grade`` (piecewise constant, |φ| ≤ 0.03 rad, changing every 2–6 s)
+    and ``load`` (extra-load events of 10–60 N lasting 0.5–3 s). ``wind`` and ``mass`` are
+    vehicle parameters, which the env draws.
+    """
+    unknown = set(randomize) - set(RANDOMIZE)
+    if unknown:
+        raise ValueError(f"unknown randomize switches {sorted(unknown)}; use {RANDOMIZE}")
+    if not (math.isfinite(duration) and duration >= 1.0 and 0 < v_top and 0 < a_max):
+        raise ValueError(f"random_scenario needs duration ≥ 1 s and positive v_top, a_max; got "
+                         f"{duration!r}, {v_top!r}, {a_max!r}")
+    t = float(rng.uniform(0.2, 1.0))
+    times, speeds = [0.0, t], [0.0, 0.0]
+    v = 0.0
+    while t < duration:
+        seg = min(float(rng.uniform(0.5, 3.0)), duration - t)
+        kind = int(rng.choice(4, p=[0.3, 0.3, 0.2, 0.2]))  # step, ramp, cruise, stop
+        if kind in (0, 3):  # a step (to zero for a stop): two breakpoints at one time
+            v = 0.0 if kind == 3 else float(rng.uniform(0.05, v_top))
+            times.append(t)
+            speeds.append(v)
+        elif kind == 1:  # a ramp; if the segment is too short it ends part-way
+            target = float(rng.uniform(0.05, v_top))
+            accel = float(rng.uniform(0.1, a_max))
+            ramp = min(abs(target - v) / accel, seg)
+            v += math.copysign(accel * ramp, target - v)
+            times.append(t + ramp)
+            speeds.append(v)
+        t += seg
+        times.append(t)
+        speeds.append(v)
+    load, grade = [(0.0, 0.0)], [(0.0, 0.0)]
+    if "load" in randomize:
+        t = float(rng.uniform(1.0, 4.0))
+        while t < duration:
+            length = float(rng.uniform(0.5, 3.0))
+            load += [(t, float(rng.uniform(10.0, 60.0))), (t + length, 0.0)]
+            t += length + float(rng.uniform(1.0, 5.0))
+    if "grade" in randomize:
+        t = float(rng.uniform(2.0, 6.0))
+        while t < duration:
+            grade.append((t, float(rng.uniform(-0.03, 0.03))))
+            t += float(rng.uniform(2.0, 6.0))
+    return make_scenario("random", float(duration), times, speeds, load=load, grade=grade)
 
 
 SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking, "ece15": ece15,

@@ -83,7 +83,7 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
     (dict(reward_weights={"speed": 1.0}), "reward_weights"),
     (dict(reward_weights={"i_rms": -1.0}), "reward_weights"),
     (dict(scenario="nope"), "unknown scenario"),
-    (dict(render_mode="human"), "render_mode"),
+    (dict(render_mode="video"), "render_mode"),
     (dict(overspeed_factor=0.5), "overspeed_factor"),
     (dict(theta_on_range_deg=(-70.0, 10.0), theta_off_deg=-15.0), "theta_on_range_deg"),
     (dict(theta_off_deg=5.0), "theta_off_deg"),          # inside the θ_on range
@@ -272,3 +272,85 @@ def test_kinematic_scaling_keeps_the_accelerations():
     assert np.max(accels(reg)) == pytest.approx(15 / 3.6 / 4, rel=1e-6)  # 1.04 m/s², phase 2
     with pytest.raises(ValueError, match="speed_scale"):
         R.ece15(speed_scale=-1.0)
+
+
+def test_random_scenario_is_seeded_and_stays_within_the_vehicle_limits():
+    a = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load"))
+    b = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load"))
+    c = R.random_scenario(np.random.default_rng(6))
+    assert all(np.array_equal(x, y) for x, y in zip(a[2:], b[2:], strict=True))
+    assert not np.array_equal(a.speed_v, c.speed_v)
+    for seed in range(50):
+        s = R.random_scenario(np.random.default_rng(seed), randomize=("grade", "load"))
+        assert s.duration == 20.0 and 0.0 <= s.speed_v.min() and s.v_max <= 0.6
+        dt, dv = np.diff(s.speed_t), np.diff(s.speed_v)
+        assert np.all(np.abs(dv[dt > 0] / dt[dt > 0]) <= 1.0 + 1e-9)
+        assert np.all(np.abs(s.grade) <= 0.03) and np.all((s.load_f >= 0) & (s.load_f <= 60))
+    assert a.load_f.max() >= 10.0 and np.any(a.grade != 0.0)
+    with pytest.raises(ValueError, match="randomize"):
+        R.random_scenario(np.random.default_rng(0), randomize=("gravity",))
+
+
+def test_random_env_draws_its_profile_and_vehicle_from_np_random(params, tables):
+    env = EVSRMEnv(randomize=("mass", "wind", "load"), params=params, tables=tables)
+    env.reset(seed=11)
+    first = (env.scenario.speed_v.copy(), env.plant.params.vehicle.mass)
+    env.reset(seed=11)
+    assert np.array_equal(env.scenario.speed_v, first[0])
+    assert env.plant.params.vehicle.mass == first[1]
+    env.reset()  # the stream goes on: a new episode
+    assert not np.array_equal(env.scenario.speed_v, first[0])
+    assert 40.0 <= env.plant.params.vehicle.mass <= 60.0
+    assert env.max_steps == 4000
+    with pytest.raises(ValueError, match="random"):
+        EVSRMEnv(scenario="paper_cycle", randomize=("mass",), params=params, tables=tables)
+
+
+def test_set_params_refuses_a_new_motor(params, tables):
+    env = EVSRMEnv(scenario=SHORT, params=params, tables=tables)
+    with pytest.raises(ValueError, match="motor"):
+        env.plant.set_params(params._replace(motor=params.motor._replace(r_s=3.0)))
+
+
+def _make_short():
+    return gym.make("EVSRM-v0", scenario=SHORT, control_dt=1e-3)
+
+
+def test_gymnasium_sync_vector_env():
+    envs = gym.vector.SyncVectorEnv([_make_short for _ in range(3)])
+    obs, _ = envs.reset(seed=[1, 2, 3])
+    for _ in range(5):
+        obs, rew, term, trunc, _ = envs.step(envs.action_space.sample())
+    assert obs.shape == (3, 13) and np.all(np.isfinite(obs)) and rew.shape == (3,)
+    envs.close()
+
+
+@pytest.mark.slow
+def test_async_and_subprocess_vector_envs():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    envs = gym.vector.AsyncVectorEnv([_make_short for _ in range(2)])
+    obs, _ = envs.reset(seed=0)
+    obs, *_ = envs.step(envs.action_space.sample())
+    assert obs.shape == (2, 13)
+    envs.close()
+    for cls in (DummyVecEnv, SubprocVecEnv):
+        venv = make_vec_env("EVSRM-v0", n_envs=2, vec_env_cls=cls, seed=0,
+                            env_kwargs=dict(scenario=SHORT, control_dt=1e-3))
+        venv.reset()
+        obs, rew, done, info = venv.step(np.zeros((2, 2), np.float32))
+        assert obs.shape == (2, 13) and np.all(np.isfinite(obs))
+        venv.close()
+
+
+def test_rgb_array_render_is_a_dashboard_frame(params, tables):
+    env = EVSRMEnv(scenario=SHORT, control_dt=5e-3, params=params, tables=tables,
+                   render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(env.physical_to_action(-5.0, 4.0))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.shape[0] > 200 and frame.shape[1] > 300 and frame.std() > 5  # not blank
+    env.close()
