@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+import os
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -15,10 +16,26 @@ from .plant import Plant
 from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
 
 DEG = math.pi / 180
-OBS_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
-              "i_rms", "grade", "f_load", "prev_theta_on", "prev_i_ref")
+STATE_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
+                "i_rms", "grade", "f_load")
+ACTION_MODES = {"on_current": ("theta_on", "i_ref"),
+                "on_off_current": ("theta_on", "theta_off", "i_ref")}
+HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
+                  "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
+                  "offset_deg", "grade")
 REWARD_TERMS = ("i_rms", "ripple", "action_change")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
+
+
+class PhysicalAction(NamedTuple):
+    """An action in physical units."""
+
+    theta_on_deg: float
+    """Turn-on angle (deg), relative to each phase's unaligned position."""
+    theta_off_deg: float
+    """Turn-off angle (deg)."""
+    i_ref: float
+    """Current reference (A); negative = regenerative braking (with ``braking=True``)."""
 
 
 class EVSRMEnv(gym.Env):
@@ -37,10 +54,20 @@ class EVSRMEnv(gym.Env):
     are clipped; NaN or inf raises ``ValueError``. :meth:`action_to_physical` and
     :meth:`physical_to_action` convert between the two.
 
-    | index | name    | unit | at −1             | at +1             |
-    |-------|---------|------|-------------------|-------------------|
-    | 0     | θ_on    | deg  | theta_on_range[0] | theta_on_range[1] |
-    | 1     | i_ref   | A    | 0                 | converter limit   |
+    | index | name  | unit | at −1                        | at +1             |
+    |-------|-------|------|------------------------------|-------------------|
+    | 0     | θ_on  | deg  | theta_on_range[0]            | theta_on_range[1] |
+    | 1     | i_ref | A    | 0 (−limit with braking=True) | converter limit   |
+
+    With ``action_mode="on_off_current"`` the action is ``Box(-1, 1, (3,))``: θ_on, then θ_off
+    over ``theta_off_range_deg``, then i_ref.
+
+    Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
+    regulated in the window mirrored about the aligned position into the falling-inductance half
+    of the period, [period − θ_off, period − θ_on). There the torque is negative: the machine
+    turns kinetic energy into electrical energy. That energy pays the copper loss first, and the
+    DC link receives net energy only when the braking power exceeds it (at low speed the bus
+    still supplies part of the loss).
 
     Defaults: θ_on from −15° (an advance before the unaligned position) to 10°, i_ref from 0 to
     6 A. θ_off is 25° by default (the paper's proposed controller) and must be at least 1° past
@@ -48,8 +75,9 @@ class EVSRMEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-4, 4, (13,), float32)``: normalised fields, clipped to the bounds. ``v_scale`` is
-    0.6 m/s (eq 8's top speed); ω_scale = GR·v_scale/r; T_scale is the peak static torque, 3.3 N·m.
+    ``Box(-4, 4, (11 + n_actions,), float32)``: normalised fields, clipped to the bounds.
+    ``v_scale`` is 0.6 m/s (eq 8's top speed); ω_scale = GR·v_scale/r; T_scale is the peak
+    static torque, 3.3 N·m.
 
     | index | name          | meaning                                   | normalised by |
     |-------|---------------|-------------------------------------------|---------------|
@@ -62,7 +90,7 @@ class EVSRMEnv(gym.Env):
     | 8     | i_rms         | RMS phase current, last period (A)        | current limit |
     | 9     | grade         | road grade (rad)                          | 0.1 rad       |
     | 10    | f_load        | extra load force (N)                      | 100 N         |
-    | 11–12 | prev action   | previous normalised action                | 1             |
+    | 11–   | prev action   | previous normalised action (2 or 3)       | 1             |
 
     ## Rewards
 
@@ -91,15 +119,15 @@ class EVSRMEnv(gym.Env):
 
     ``gymnasium.make("EVSRM-v0", scenario="random", control_dt=5e-3, theta_off_deg=25.0,
     theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
-    params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=())``.
+    params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=(),
+    action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False)``.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
     ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
 
     ## Version History
 
-    * v0: initial version (under construction: rendering, trajectory export and the braking
-      action are still to come).
+    * v0: initial version.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -111,12 +139,14 @@ class EVSRMEnv(gym.Env):
                  preview_s: tuple[float, float, float] = (0.1, 0.2, 0.3),
                  params: PlantParams | None = None, tables: MagneticTables | None = None,
                  overspeed_factor: float = 2.0, episode_s: float = 20.0,
-                 randomize: tuple[str, ...] = (), render_mode: str | None = None):
+                 randomize: tuple[str, ...] = (), action_mode: str = "on_current",
+                 theta_off_range_deg: tuple[float, float] = (11.0, 40.0), braking: bool = False,
+                 render_mode: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
         self.render_mode = render_mode
-        self._history: list[tuple[float, ...]] = []
+        self._history: list[tuple[float, ...]] = []  # one row of HISTORY_FIELDS per step
         self._trace = None
         self._figure = None
         self.random = scenario == "random"
@@ -159,6 +189,21 @@ class EVSRMEnv(gym.Env):
                              f"the smallest, got {theta_off_deg!r}")
         self.theta_on_range = (lo, hi)
         self.theta_off = float(theta_off_deg)
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {sorted(ACTION_MODES)}, got "
+                             f"{action_mode!r}")
+        self.action_mode = action_mode
+        self.n_act = len(ACTION_MODES[action_mode])
+        off_lo, off_hi = (float(x) for x in theta_off_range_deg)
+        if action_mode == "on_off_current" and not (
+                math.isfinite(off_lo) and math.isfinite(off_hi)
+                and hi + 1.0 <= off_lo < off_hi < lo + period_deg):
+            raise ValueError(f"theta_off_range_deg must be (low, high) with {hi + 1.0} ≤ low < "
+                             f"high < {lo + period_deg} deg, got {theta_off_range_deg!r}")
+        self.theta_off_range = (off_lo, off_hi)
+        if not isinstance(braking, bool):
+            raise ValueError(f"braking must be True or False, got {braking!r}")
+        self.braking = braking
         weights = dict(reward_weights or {})
         unknown = set(weights) - set(REWARD_TERMS)
         if unknown:
@@ -179,9 +224,11 @@ class EVSRMEnv(gym.Env):
         self.i_max = p.converter.i_max
         self.overspeed_factor = float(overspeed_factor)
         self._set_limits()
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(OBS_FIELDS),), np.float32)
-        self._prev_action = np.zeros(2)
+        self.obs_fields = STATE_FIELDS + tuple(f"prev_{n}" for n in ACTION_MODES[action_mode])
+        self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), np.float32)
+        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(self.obs_fields),),
+                                            np.float32)
+        self._prev_action = np.zeros(self.n_act)
         self._last = None
         self._steps = -1  # no episode yet: reset() first
         self._distance = 0.0
@@ -193,34 +240,49 @@ class EVSRMEnv(gym.Env):
         self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
 
     # --- conversions ------------------------------------------------------------------------
-    def action_to_physical(self, action) -> tuple[float, float]:
-        """(θ_on in degrees, i_ref in A) of a normalised action, clipped to [−1, 1]."""
+    def action_to_physical(self, action) -> PhysicalAction:
+        """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]."""
         return self._physical(self._check_action(action))
 
-    def _physical(self, a: np.ndarray) -> tuple[float, float]:
+    def _physical(self, a: np.ndarray) -> PhysicalAction:
         lo, hi = self.theta_on_range
-        return (float(lo + 0.5 * (a[0] + 1.0) * (hi - lo)),
-                float(0.5 * (a[1] + 1.0) * self.i_max))
+        theta_on = lo + 0.5 * (a[0] + 1.0) * (hi - lo)
+        if self.n_act == 3:
+            off_lo, off_hi = self.theta_off_range
+            theta_off = off_lo + 0.5 * (a[1] + 1.0) * (off_hi - off_lo)
+        else:
+            theta_off = self.theta_off
+        u = a[-1]
+        i_ref = u * self.i_max if self.braking else 0.5 * (u + 1.0) * self.i_max
+        return PhysicalAction(float(theta_on), float(theta_off), float(i_ref))
 
-    def physical_to_action(self, theta_on_deg: float, i_ref: float) -> np.ndarray:
-        """Normalised action (float32) of θ_on (deg) and i_ref (A), clipped into the space."""
-        if not (math.isfinite(theta_on_deg) and math.isfinite(i_ref)):
-            raise ValueError(f"theta_on_deg and i_ref must be finite, got {theta_on_deg!r}, "
-                             f"{i_ref!r}")
+    def physical_to_action(self, theta_on_deg: float, i_ref: float,
+                           theta_off_deg: float | None = None) -> np.ndarray:
+        """Normalised action (float32) of θ_on (deg), i_ref (A) and, in ``on_off_current``
+        mode, θ_off (deg); clipped into the space."""
+        values = [theta_on_deg, i_ref] + ([] if theta_off_deg is None else [theta_off_deg])
+        if not all(math.isfinite(x) for x in values):
+            raise ValueError(f"physical_to_action needs finite values, got {values}")
+        if (theta_off_deg is None) != (self.n_act == 2):
+            raise ValueError("theta_off_deg is an action (required) only in 'on_off_current' "
+                             "mode")
         lo, hi = self.theta_on_range
-        a = np.array([2 * (theta_on_deg - lo) / (hi - lo) - 1, 2 * i_ref / self.i_max - 1])
-        return np.clip(a, -1, 1).astype(np.float32)
+        a = [2 * (theta_on_deg - lo) / (hi - lo) - 1]
+        if theta_off_deg is not None:
+            off_lo, off_hi = self.theta_off_range
+            a.append(2 * (theta_off_deg - off_lo) / (off_hi - off_lo) - 1)
+        a.append(i_ref / self.i_max if self.braking else 2 * i_ref / self.i_max - 1)
+        return np.clip(np.array(a), -1, 1).astype(np.float32)
 
-    @staticmethod
-    def _check_action(action) -> np.ndarray:
+    def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=float)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {a.shape}")
-        a0, a1 = float(a[0]), float(a[1])
-        if not (math.isfinite(a0) and math.isfinite(a1)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        # plain min/max: np.clip costs microseconds on two numbers
-        return np.array([min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)])
+        if a.shape != (self.n_act,):
+            raise ValueError(f"action must have shape ({self.n_act},), got {a.shape}")
+        values = a.tolist()
+        if not all(math.isfinite(x) for x in values):
+            raise ValueError(f"action must be finite, got {values}")
+        # plain min/max: np.clip costs microseconds on a few numbers
+        return np.array([min(max(x, -1.0), 1.0) for x in values])
 
     # --- Gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -238,7 +300,7 @@ class EVSRMEnv(gym.Env):
                 self.plant.set_params(self.base_params._replace(vehicle=veh))
         theta0 = float(rng.uniform(0.0, self.plant.params.motor.period))
         self.plant.reset(v=0.0, theta=theta0)
-        self._prev_action = np.zeros(2)
+        self._prev_action = np.zeros(self.n_act)
         self._last = None
         self._steps = 0
         self._distance = 0.0
@@ -254,15 +316,20 @@ class EVSRMEnv(gym.Env):
         if self._steps < 0:
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
-        theta_on, i_ref = self._physical(a)
+        theta_on, theta_off, i_ref = phys = self._physical(a)
+        if i_ref >= 0.0:
+            window = (theta_on, theta_off)
+        else:  # regenerative braking: the window mirrored into the falling-inductance half
+            period = math.degrees(self.plant.params.motor.period)
+            window = (period - theta_off, period - theta_on)
         f_load, offset, grade = self._disturbances  # in force during this step
-        res, trace = self.plant.step(theta_on * DEG, self.theta_off * DEG, i_ref, self.n_sub,
+        res, trace = self.plant.step(window[0] * DEG, window[1] * DEG, abs(i_ref), self.n_sub,
                                      f_load=f_load, grade=grade, offset=offset,
                                      trace_every=10 if self.render_mode else 0)
         self._steps += 1
         self._disturbances = self.scenario.disturbances(self._time)
         self._distance += res.distance
-        self._last = (res, theta_on, i_ref)
+        self._last = (res, phys)
         action_change = float(np.sum((a - self._prev_action) ** 2)) / 4.0
         self._prev_action = a
         obs = self._observation()  # sets self._v_ref at the new time
@@ -274,9 +341,9 @@ class EVSRMEnv(gym.Env):
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
         info = self._info()  # after _observation, which set self._v_ref
         info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
+        self._history.append(tuple(float(info[k]) for k in HISTORY_FIELDS))
         if self.render_mode:
             self._trace = trace
-            self._history.append((self._time, v, v_ref, theta_on, i_ref, res.t_e_mean, res.i_rms))
             if self.render_mode == "human":
                 self.render()
         truncated = self._steps >= self.max_steps and fault is None
@@ -303,7 +370,7 @@ class EVSRMEnv(gym.Env):
             self.plant.omega_m / self.omega_scale,
             (res.t_e_mean if res else 0.0) / self.t_scale,
             (res.i_rms if res else 0.0) / self.i_max,
-            grade / 0.1, f_load / 100.0, self._prev_action[0], self._prev_action[1]])
+            grade / 0.1, f_load / 100.0, *self._prev_action])
         np.minimum(raw, OBS_LIMIT, out=raw)
         np.maximum(raw, -OBS_LIMIT, out=raw)
         return raw.astype(np.float32)
@@ -312,8 +379,8 @@ class EVSRMEnv(gym.Env):
         info: dict[str, Any] = {"time": self._time, "v": self.plant.v, "v_ref": self._v_ref,
                                 "omega_m": self.plant.omega_m, "distance": self._distance}
         if self._last:
-            res, theta_on, i_ref = self._last
-            info.update(theta_on_deg=theta_on, theta_off_deg=self.theta_off, i_ref=i_ref,
+            res, (theta_on, theta_off, i_ref) = self._last
+            info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref,
                         t_e_mean=res.t_e_mean, t_e_ripple=res.t_e_max - res.t_e_min,
                         i_rms=res.i_rms, i_peak=res.i_peak, e_dc=res.e_dc, e_cu=res.e_cu,
                         distance_step=res.distance)
@@ -338,10 +405,12 @@ class EVSRMEnv(gym.Env):
         fig = self._figure
         fig.clf()
         ax = fig.subplots(2, 2)
-        hist = np.array(self._history) if self._history else np.zeros((0, 7))
-        t = hist[:, 0]
-        ax[0, 0].plot(t, hist[:, 2], "k--", lw=1, label="reference")
-        ax[0, 0].plot(t, hist[:, 1], label="vehicle")
+        hist = (np.array(self._history) if self._history
+                else np.zeros((0, len(HISTORY_FIELDS))))
+        col = {name: hist[:, n] for n, name in enumerate(HISTORY_FIELDS)}
+        t = col["time"]
+        ax[0, 0].plot(t, col["v_ref"], "k--", lw=1, label="reference")
+        ax[0, 0].plot(t, col["v"], label="vehicle")
         ax[0, 0].set(title="speed (m/s)", xlim=(0, self.scenario.duration))
         ax[0, 0].legend(fontsize=7, loc="upper right")
         if self._trace is not None and len(self._trace):
@@ -351,11 +420,11 @@ class EVSRMEnv(gym.Env):
                 ax[0, 1].plot(tr_ms, self._trace[:, 5 + k], lw=1, label=f"phase {k + 1}")
             ax[0, 1].legend(fontsize=6, loc="upper right")
         ax[0, 1].set(title="phase currents, last period (A)", xlabel="ms")
-        ax[1, 0].plot(t, hist[:, 3], label="θ_on (deg)")
-        ax[1, 0].plot(t, hist[:, 4], label="i_ref (A)")
+        ax[1, 0].plot(t, col["theta_on_deg"], label="θ_on (deg)")
+        ax[1, 0].plot(t, col["i_ref"], label="i_ref (A)")
         ax[1, 0].set(title="actions", xlabel="time (s)", xlim=(0, self.scenario.duration))
         ax[1, 0].legend(fontsize=7, loc="upper right")
-        ax[1, 1].plot(t, hist[:, 5])
+        ax[1, 1].plot(t, col["t_e_mean"])
         ax[1, 1].set(title="mean torque (N·m)", xlabel="time (s)",
                      xlim=(0, self.scenario.duration))
         fig.tight_layout()
@@ -364,6 +433,14 @@ class EVSRMEnv(gym.Env):
             plt.pause(0.001)
             return None
         return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+
+    def export_csv(self, path: str | os.PathLike) -> int:
+        """Write this episode's trajectory, one row per step with the columns of
+        :data:`HISTORY_FIELDS` (SI, angles in degrees), to a CSV file; returns the row count."""
+        rows = np.array(self._history) if self._history else np.zeros((0, len(HISTORY_FIELDS)))
+        np.savetxt(os.fspath(path), rows, delimiter=",", header=",".join(HISTORY_FIELDS),
+                   comments="", fmt="%.9g")
+        return len(rows)
 
     def close(self):
         if self._figure is not None:

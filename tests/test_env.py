@@ -71,9 +71,8 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
     # clipped in step as well: the same episode as with the clipped action
     twin = copy.deepcopy(env)
     assert np.array_equal(env.step([5.0, -9.0])[0], twin.step([1.0, -1.0])[0])
-    theta_on, i_ref = env.action_to_physical([-1.0, 1.0])
-    assert (theta_on, i_ref) == (-15.0, 6.0)
-    assert np.allclose(env.physical_to_action(theta_on, i_ref), [-1.0, 1.0])
+    assert env.action_to_physical([-1.0, 1.0]) == (-15.0, 25.0, 6.0)
+    assert np.allclose(env.physical_to_action(-15.0, 6.0), [-1.0, 1.0])
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -354,3 +353,75 @@ def test_rgb_array_render_is_a_dashboard_frame(params, tables):
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.shape[0] > 200 and frame.shape[1] > 300 and frame.std() > 5  # not blank
     env.close()
+
+
+def test_braking_regenerates_through_the_mirrored_window(params, tables):
+    """A negative i_ref with braking=True excites [60° − θ_off, 60° − θ_on): negative torque, the
+    kinetic energy paying part of the copper loss (DC energy < copper loss; at 0.4 m/s and 4 A
+    the braking power is below the loss), and a faster stop than coasting."""
+    speeds = {}
+    for name, i_ref in (("coast", 0.0), ("brake", -4.0)):
+        env = EVSRMEnv(scenario=SHORT, params=params, tables=tables, braking=True)
+        env.reset(seed=0)
+        env.plant.reset(v=0.4)
+        e_dc = e_cu = torque = 0.0
+        for _ in range(40):
+            _, _, _, _, info = env.step(env.physical_to_action(-5.0, i_ref))
+            e_dc += info["e_dc"]
+            e_cu += info["e_cu"]
+            torque += info["t_e_mean"]
+        speeds[name] = env.plant.v
+        if name == "brake":
+            assert torque < 0.0 and e_dc < 0.9 * e_cu and info["i_ref"] == pytest.approx(-4.0)
+    assert speeds["brake"] < speeds["coast"] - 0.05
+    assert EVSRMEnv(scenario=SHORT, params=params, tables=tables,
+                    braking=True).action_to_physical([0.0, -1.0]).i_ref == -6.0
+
+
+def test_on_off_current_mode_adds_the_turn_off_angle(params, tables):
+    env = EVSRMEnv(scenario=SHORT, control_dt=1e-3, action_mode="on_off_current",
+                   params=params, tables=tables)
+    assert env.action_space.shape == (3,) and env.observation_space.shape == (14,)
+    assert env.action_to_physical([1.0, -1.0, 1.0]) == (10.0, 11.0, 6.0)
+    a = env.physical_to_action(0.0, 3.0, theta_off_deg=30.0)
+    assert env.action_to_physical(a) == pytest.approx((0.0, 30.0, 3.0), abs=1e-5)
+    env.reset(seed=0)
+    obs, _, _, _, info = env.step(a)
+    assert info["theta_off_deg"] == pytest.approx(30.0, abs=1e-4)
+    assert obs[11:].tolist() == pytest.approx(a.tolist())
+    with pytest.raises(ValueError, match="theta_off_deg"):
+        env.physical_to_action(0.0, 3.0)
+    with pytest.raises(ValueError, match="theta_off_range_deg"):
+        EVSRMEnv(action_mode="on_off_current", theta_off_range_deg=(5.0, 30.0), params=params,
+                 tables=tables)
+    with pytest.raises(ValueError, match="action_mode"):
+        EVSRMEnv(action_mode="angles", params=params, tables=tables)
+
+
+def test_on_off_current_mode_passes_the_checkers():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("EVSRM-v0", scenario=SHORT, control_dt=1e-3, action_mode="on_off_current",
+                   braking=True).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env)
+        sb3_check_env(env, warn=True)
+
+
+def test_trajectory_exports_to_csv(env, tmp_path):
+    from ev_srm_env.env import HISTORY_FIELDS
+
+    env.reset(seed=0)
+    for _ in range(30):
+        _, _, _, _, info = env.step(env.physical_to_action(-5.0, 4.0))
+    path = tmp_path / "episode.csv"
+    assert env.export_csv(path) == 30
+    with open(path, encoding="utf-8") as fh:
+        assert fh.readline().strip() == ",".join(HISTORY_FIELDS)
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert data.shape == (30, len(HISTORY_FIELDS))
+    last = dict(zip(HISTORY_FIELDS, data[-1], strict=True))
+    assert last["time"] == pytest.approx(0.03) and last["v"] == pytest.approx(info["v"])
+    assert last["distance"] == pytest.approx(info["distance"])
