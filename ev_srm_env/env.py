@@ -341,7 +341,9 @@ class EVSRMEnv(gym.Env):
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
         info = self._info()  # after _observation, which set self._v_ref
         info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
-        self._history.append(tuple(float(info[k]) for k in HISTORY_FIELDS))
+        self._history.append((self._time, v, v_ref, theta_on, theta_off, i_ref, res.t_e_mean,
+                              res.t_e_max - res.t_e_min, res.i_rms, res.i_peak, res.e_dc,
+                              res.e_cu, self._distance, f_load, offset / DEG, grade))
         if self.render_mode:
             self._trace = trace
             if self.render_mode == "human":

@@ -161,17 +161,24 @@ class Plant:
                  else self._no_trace)
         rows = step_plant(self.state, self.cmd, self.p, self.tables.current, self.tables.torque,
                           self.grid, n_sub, self.dt, self.out, trace, every)
-        if not np.all(np.isfinite(self.state)):
+        if not math.isfinite(float(self.state.sum())):  # any NaN or inf makes the sum so
             raise FloatingPointError(f"the plant state became non-finite: {self.state.tolist()}")
         return PeriodResult(*self.out.tolist()), (trace[:rows] if trace_every else None)
 
     def _set_commands(self, theta_on, theta_off, i_ref, f_load, grade, offset) -> None:
-        values = {"theta_on": theta_on, "theta_off": theta_off, "i_ref": i_ref, "f_load": f_load,
-                  "grade": grade, "offset": offset}
-        for name, value in values.items():
-            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(
-                    value):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        values = (theta_on, theta_off, i_ref, f_load, grade, offset)
+        try:  # the common case in one pass: every value a finite real number
+            finite = all(math.isfinite(x) for x in values) and not any(
+                isinstance(x, bool) for x in values)
+        except TypeError:
+            finite = False
+        if not finite:
+            names = ("theta_on", "theta_off", "i_ref", "f_load", "grade", "offset")
+            for name, value in zip(names, values, strict=True):
+                if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
+                                                                       np.integer))
+                        or not math.isfinite(value)):
+                    raise ValueError(f"{name} must be a finite number, got {value!r}")
         period, i_max = self.params.motor.period, self.params.converter.i_max
         # angles beyond a period or two are almost surely a unit mistake, and would lose
         # precision in the kernel's wrap
