@@ -52,11 +52,17 @@ def test_same_seed_same_episode_and_unseeded_resets_continue_the_stream(env):
     b_obs, b_state = _rollout(env, actions, seed=7)
     assert np.array_equal(a_obs, b_obs) and np.array_equal(a_state, b_state)
     # reset() without a seed draws on from the same stream: reproducible, and not a repeat
+    def initial_angles():
+        angles = []
+        for _ in range(3):
+            env.reset()
+            angles.append(env.plant.state[0])  # the rotor angle drawn at reset
+        return angles
+
     env.reset(seed=7)
-    first = [env.reset()[1] and env.plant.state[0] for _ in range(3)]
+    first = initial_angles()
     env.reset(seed=7)
-    again = [env.reset()[1] and env.plant.state[0] for _ in range(3)]
-    assert first == again and len(set(first)) == 3
+    assert initial_angles() == first and len(set(first)) == 3
 
 
 def test_bad_actions_raise_and_out_of_range_ones_clip(env):
