@@ -228,23 +228,28 @@ class EVSRMEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), np.float32)
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(self.obs_fields),),
                                             np.float32)
-        self._prev_action = np.zeros(self.n_act)
+        self._prev_action = [0.0] * self.n_act
         self._last = None
         self._steps = -1  # no episode yet: reset() first
         self._distance = 0.0
-        self._v_ref = 0.0
-        self._disturbances = self.scenario.disturbances(0.0)
 
     def _set_limits(self) -> None:
+        """Limits and the episode's schedule: the reference, its previews and the disturbances
+        at every step time k·control_dt, computed once (the step then only indexes lists)."""
         self.v_fault = self.overspeed_factor * max(self.scenario.v_max, 0.1)
         self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
+        times = np.arange(self.max_steps + 1) * self.control_dt
+        speed = self.scenario.speed
+        # rows: v_ref, three previews, f_load, offset, grade (an array: 56 bytes a step)
+        self._schedule = np.column_stack([speed(times), *(speed(times + p) for p in self.preview),
+                                          *self.scenario.disturbances(times)])
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> PhysicalAction:
         """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]."""
         return self._physical(self._check_action(action))
 
-    def _physical(self, a: np.ndarray) -> PhysicalAction:
+    def _physical(self, a: list[float]) -> PhysicalAction:
         lo, hi = self.theta_on_range
         theta_on = lo + 0.5 * (a[0] + 1.0) * (hi - lo)
         if self.n_act == 3:
@@ -274,15 +279,16 @@ class EVSRMEnv(gym.Env):
         a.append(i_ref / self.i_max if self.braking else 2 * i_ref / self.i_max - 1)
         return np.clip(np.array(a), -1, 1).astype(np.float32)
 
-    def _check_action(self, action) -> np.ndarray:
+    def _check_action(self, action) -> list[float]:
+        """The action as a list of floats clipped to [−1, 1] (plain Python: numpy costs
+        microseconds on two or three numbers, on every step)."""
         a = np.asarray(action, dtype=float)
         if a.shape != (self.n_act,):
             raise ValueError(f"action must have shape ({self.n_act},), got {a.shape}")
         values = a.tolist()
         if not all(math.isfinite(x) for x in values):
             raise ValueError(f"action must be finite, got {values}")
-        # plain min/max: np.clip costs microseconds on a few numbers
-        return np.array([min(max(x, -1.0), 1.0) for x in values])
+        return [min(max(x, -1.0), 1.0) for x in values]
 
     # --- Gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -300,15 +306,14 @@ class EVSRMEnv(gym.Env):
                 self.plant.set_params(self.base_params._replace(vehicle=veh))
         theta0 = float(rng.uniform(0.0, self.plant.params.motor.period))
         self.plant.reset(v=0.0, theta=theta0)
-        self._prev_action = np.zeros(self.n_act)
+        self._prev_action = [0.0] * self.n_act
         self._last = None
         self._steps = 0
         self._distance = 0.0
-        self._disturbances = self.scenario.disturbances(0.0)
         self._history, self._trace = [], None
         obs = self._observation()
         info = self._info()
-        f_load, offset, grade = self._disturbances
+        _, _, _, _, f_load, offset, grade = self._schedule[0].tolist()
         info.update(fault=None, f_load=f_load, offset_deg=offset / DEG, grade=grade)
         return obs, info
 
@@ -322,24 +327,24 @@ class EVSRMEnv(gym.Env):
         else:  # regenerative braking: the window mirrored into the falling-inductance half
             period = math.degrees(self.plant.params.motor.period)
             window = (period - theta_off, period - theta_on)
-        f_load, offset, grade = self._disturbances  # in force during this step
+        # in force during this step: the schedule at its start time
+        _, _, _, _, f_load, offset, grade = self._schedule[self._steps].tolist()
         res, trace = self.plant.step(window[0] * DEG, window[1] * DEG, abs(i_ref), self.n_sub,
                                      f_load=f_load, grade=grade, offset=offset,
                                      trace_every=10 if self.render_mode else 0)
         self._steps += 1
-        self._disturbances = self.scenario.disturbances(self._time)
         self._distance += res.distance
         self._last = (res, phys)
-        action_change = float(np.sum((a - self._prev_action) ** 2)) / 4.0
+        action_change = sum((x - y) ** 2 for x, y in zip(a, self._prev_action, strict=True)) / 4.0
         self._prev_action = a
-        obs = self._observation()  # sets self._v_ref at the new time
-        v, v_ref = self.plant.v, self._v_ref
+        obs = self._observation()
+        v, v_ref = self.plant.v, float(self._schedule[self._row, 0])
         w = self.weights
         reward = (-abs(v_ref - v) / self.v_scale - w["i_rms"] * (res.i_rms / self.i_max) ** 2
                   - w["ripple"] * (res.t_e_max - res.t_e_min) / self.t_scale
                   - w["action_change"] * action_change)
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
-        info = self._info()  # after _observation, which set self._v_ref
+        info = self._info()
         info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
         self._history.append((self._time, v, v_ref, theta_on, theta_off, i_ref, res.t_e_mean,
                               res.t_e_max - res.t_e_min, res.i_rms, res.i_peak, res.e_dc,
@@ -357,28 +362,28 @@ class EVSRMEnv(gym.Env):
         (a clock summed sub-step by sub-step could land a breakpoint one step late)."""
         return max(self._steps, 0) * self.control_dt
 
+    @property
+    def _row(self) -> int:
+        """Schedule row of the current time (the last one after the scenario's end)."""
+        return min(max(self._steps, 0), self.max_steps)
+
     def _observation(self) -> np.ndarray:
         """A fresh float32 array (Gymnasium's checker rejects a reused buffer)."""
-        t, v = self._time, self.plant.v
-        speed = self.scenario.speed
-        self._v_ref = v_ref = speed(t)
+        v = self.plant.v
+        v_ref, p1, p2, p3, f_load, _, grade = self._schedule[self._row].tolist()
         res = self._last[0] if self._last else None
-        f_load, _, grade = self._disturbances
         vs = self.v_scale
-        raw = np.array([
-            v / vs, v_ref / vs, (v_ref - v) / vs,
-            speed(t + self.preview[0]) / vs, speed(t + self.preview[1]) / vs,
-            speed(t + self.preview[2]) / vs,
-            self.plant.omega_m / self.omega_scale,
-            (res.t_e_mean if res else 0.0) / self.t_scale,
-            (res.i_rms if res else 0.0) / self.i_max,
-            grade / 0.1, f_load / 100.0, *self._prev_action])
-        np.minimum(raw, OBS_LIMIT, out=raw)
-        np.maximum(raw, -OBS_LIMIT, out=raw)
-        return raw.astype(np.float32)
+        raw = (v / vs, v_ref / vs, (v_ref - v) / vs, p1 / vs, p2 / vs, p3 / vs,
+               self.plant.omega_m / self.omega_scale,
+               (res.t_e_mean if res else 0.0) / self.t_scale,
+               (res.i_rms if res else 0.0) / self.i_max,
+               grade / 0.1, f_load / 100.0, *self._prev_action)
+        lim = OBS_LIMIT
+        return np.array([min(max(x, -lim), lim) for x in raw], dtype=np.float32)
 
     def _info(self) -> dict[str, Any]:
-        info: dict[str, Any] = {"time": self._time, "v": self.plant.v, "v_ref": self._v_ref,
+        info: dict[str, Any] = {"time": self._time, "v": self.plant.v,
+                                "v_ref": float(self._schedule[self._row, 0]),
                                 "omega_m": self.plant.omega_m, "distance": self._distance}
         if self._last:
             res, (theta_on, theta_off, i_ref) = self._last

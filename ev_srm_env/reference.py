@@ -50,31 +50,29 @@ class Scenario(NamedTuple):
     """Road grade φ (rad), positive uphill."""
 
     def speed(self, t):
-        """Reference speed (m/s) at time ``t`` (s), a float or an array; after the end, the last
-        value."""
-        if np.ndim(t) == 0:
-            return self._speed_at(float(t))
-        return np.array([self._speed_at(x) for x in np.asarray(t, dtype=float).ravel()]).reshape(
-            np.shape(t))
-
-    def _speed_at(self, t: float) -> float:
+        """Reference speed (m/s) at time(s) ``t`` (s), a float or an array; after the end, the
+        last value."""
+        tt = np.asarray(t, dtype=float)
         tb, vb = self.speed_t, self.speed_v
-        k = int(np.searchsorted(tb, t, side="right")) - 1  # last breakpoint at or before t
-        if k < 0:
-            return float(vb[0])
-        if k >= tb.size - 1:
-            return float(vb[-1])
-        t0, t1 = tb[k], tb[k + 1]  # t1 > t0: side="right" lands on the last of equal times
-        return float(vb[k] + (t - t0) / (t1 - t0) * (vb[k + 1] - vb[k]))
+        # the last breakpoint at or before t (side="right": a step's later value holds from t on)
+        k = np.clip(np.searchsorted(tb, tt, side="right") - 1, 0, tb.size - 1)
+        k1 = np.minimum(k + 1, tb.size - 1)
+        span = tb[k1] - tb[k]
+        w = np.clip((tt - tb[k]) / np.where(span > 0, span, 1.0), 0.0, 1.0) * (span > 0)
+        out = vb[k] + w * (vb[k1] - vb[k])
+        return float(out) if out.ndim == 0 else out
 
-    def _held(self, times: np.ndarray, values: np.ndarray, t: float) -> float:
-        return float(values[max(int(np.searchsorted(times, t, side="right")) - 1, 0)])
+    def disturbances(self, t):
+        """Extra load (N), angle shift (rad) and grade (rad) holding at time(s) ``t`` (s):
+        floats for a float, arrays for an array."""
+        tt = np.asarray(t, dtype=float)
 
-    def disturbances(self, t: float) -> tuple[float, float, float]:
-        """Extra load (N), angle shift (rad) and grade (rad) holding at time ``t`` (s)."""
-        return (self._held(self.load_t, self.load_f, t),
-                self._held(self.offset_t, self.offset, t),
-                self._held(self.grade_t, self.grade, t))
+        def held(times, values):
+            out = values[np.maximum(np.searchsorted(times, tt, side="right") - 1, 0)]
+            return float(out) if out.ndim == 0 else out
+
+        return (held(self.load_t, self.load_f), held(self.offset_t, self.offset),
+                held(self.grade_t, self.grade))
 
     @property
     def v_max(self) -> float:
