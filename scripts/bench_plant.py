@@ -8,7 +8,9 @@
 * cold against warm start: a fresh process importing, building the tables and making the first
   call, with an empty numba cache and then with the cache it left;
 * ``EVSRM-v0`` steps per second at the default 5 ms control period, and the env's overhead over
-  calling the kernel directly for the same sub-steps.
+  calling the kernel directly for the same sub-steps;
+* a look-up-table sweep: 12 speeds (50–900 rpm) × 26 θ_on (−15…10°) × 12 i_ref (0.5–6 A) at
+  θ_off = 25° in one compiled batch.
 
 Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
 ``results/bench_plant.md``. Usage: ``python scripts/bench_plant.py [--repeats 5]``.
@@ -84,6 +86,19 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float]:
     return best_env, best_kernel
 
 
+def sweep_time(plant: Plant) -> tuple[int, float]:
+    """Points and wall time (s) of the look-up-table sweep."""
+    import numpy as np
+
+    from ev_srm_env.steady_state import sweep
+
+    sweep(plant, [300.0], [1.0], [3.0], 25.0)  # compile or load from the cache
+    t0 = time.perf_counter()
+    res = sweep(plant, np.linspace(50, 900, 12), np.linspace(-15, 10, 26),
+                np.linspace(0.5, 6, 12), 25.0)
+    return res.torque.size, time.perf_counter() - t0
+
+
 def start_time(cache: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True,
@@ -118,6 +133,9 @@ def main() -> None:
     lines += ["", f"EVSRM-v0 at the 5 ms control period: {1 / t_env:.0f} steps/s "
               f"({t_env * 1e6:.0f} µs per step against {t_kernel * 1e6:.0f} µs for the kernel "
               f"alone: env overhead {100 * (t_env / t_kernel - 1):.0f} %)."]
+    points, t_sweep = sweep_time(plant)
+    lines += ["", f"Look-up-table sweep: {points} steady-state points in {t_sweep:.1f} s "
+              f"(12 speeds × 26 θ_on × 12 i_ref, one compiled batch)."]
     report = "\n".join([f"Plant benchmark, dt = {dt * 1e6:g} µs, speed held at 0.3 m/s, "
                         f"best of {args.repeats}; `python scripts/bench_plant.py`.", ""] + lines)
     print(report)
