@@ -148,6 +148,8 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     axle = p[P_B_A] / (r_wheel * r_wheel)
     gear_over_r = gear / r_wheel
     inv_r = 1.0 / r_wheel
+    inv_j = 1.0 / j_m
+    inv_m_eff = 1.0 / (p[P_K_M] * mass)
     r_dt = r_s * dt
 
     inv_d_theta = grid[0]
@@ -172,8 +174,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     twist = x[X_TWIST]
     v = x[X_V]
     dist = x[X_DIST]
-    time = x[X_TIME]
-    time0 = time
+    time0 = x[X_TIME]
     dist0 = dist
     k_cell = np.zeros(q, np.uint64)  # cached flux column per phase (any start is valid)
     modes = np.empty(q, np.int64)  # converter modes, integers for the call (floats in x)
@@ -264,7 +265,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         if over:
             n_over += 1
         if rec:
-            trace[n_rec, TR_TIME] = time + blk_n * dt
+            trace[n_rec, TR_TIME] = time0 + n * dt
             trace[n_rec, TR_THETA] = theta
             trace[n_rec, TR_OMEGA] = omega_m
             trace[n_rec, TR_V] = v
@@ -293,7 +294,6 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         sum_v += v * blk_n
         sum_omega += omega_m * blk_n
         dist += v * h_m
-        time += h_m
         blk_t = 0.0
         blk_n = 0
         if hold:
@@ -303,14 +303,13 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         t_sh = shaft_torque(twist, omega_m, omega_l, k_sh, d_sh)
         f_tr = coupling_torque(t_sh, omega_l, gear, k_c) * inv_r
         f_smooth, f_coulomb = road_load(v, f_grade, f_load, m_g, axle, c_0, c_1, aero, v_wind)
-        v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb,
-                                       h_m / (p[P_K_M] * mass))
+        v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb, h_m * inv_m_eff)
         e_loss += ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
                    + (f_smooth - f_grade - f_fr) * v) * h_m
         e_grade += f_grade * v * h_m
         # semi-implicit Euler: speeds from the forces at the start, then the twist from the new
         # speeds, which keeps the shaft oscillator's energy bounded (explicit Euler pumps it)
-        omega_m += (t_bar - t_sh - b_m * omega_m) * h_m / j_m
+        omega_m += (t_bar - t_sh - b_m * omega_m) * h_m * inv_j
         v = v_new
         twist += (omega_m - gear_over_r * v) * h_m
 
@@ -321,7 +320,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     x[X_TWIST] = twist
     x[X_V] = v
     x[X_DIST] = dist
-    x[X_TIME] = time0 + n_sub * dt  # exact: summing the blocks' steps would drift
+    x[X_TIME] = time0 + n_sub * dt  # exact: summing the sub-steps would drift
 
     inv_n = 1.0 / max(n_sub, 1)
     mean_t = sum_t * inv_n
