@@ -311,11 +311,7 @@ class EVSRMEnv(gym.Env):
         self._steps = 0
         self._distance = 0.0
         self._history, self._trace = [], None
-        obs = self._observation()
-        info = self._info()
-        _, _, _, _, f_load, offset, grade = self._schedule[0].tolist()
-        info.update(fault=None, f_load=f_load, offset_deg=offset / DEG, grade=grade)
-        return obs, info
+        return self._observation(), self._info(None, self._schedule[0].tolist()[4:])
 
     def step(self, action):
         if self._steps < 0:
@@ -344,8 +340,7 @@ class EVSRMEnv(gym.Env):
                   - w["ripple"] * (res.t_e_max - res.t_e_min) / self.t_scale
                   - w["action_change"] * action_change)
         fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
-        info = self._info()
-        info.update(fault=fault, f_load=f_load, offset_deg=offset / DEG, grade=grade)
+        info = self._info(fault, (f_load, offset, grade))
         self._history.append((self._time, v, v_ref, theta_on, theta_off, i_ref, res.t_e_mean,
                               res.t_e_max - res.t_e_min, res.i_rms, res.i_peak, res.e_dc,
                               res.e_cu, self._distance, f_load, offset / DEG, grade))
@@ -381,10 +376,15 @@ class EVSRMEnv(gym.Env):
         lim = OBS_LIMIT
         return np.array([min(max(x, -lim), lim) for x in raw], dtype=np.float32)
 
-    def _info(self) -> dict[str, Any]:
+    def _info(self, fault: str | None, applied) -> dict[str, Any]:
+        """Physical quantities now, the fault if any, and the disturbances ``applied`` (extra
+        load N, angle shift rad, grade rad) during the step just taken (at reset: the first)."""
+        f_load, offset, grade = applied
         info: dict[str, Any] = {"time": self._time, "v": self.plant.v,
                                 "v_ref": float(self._schedule[self._row, 0]),
-                                "omega_m": self.plant.omega_m, "distance": self._distance}
+                                "omega_m": self.plant.omega_m, "distance": self._distance,
+                                "fault": fault, "f_load": f_load, "offset_deg": offset / DEG,
+                                "grade": grade}
         if self._last:
             res, (theta_on, theta_off, i_ref) = self._last
             info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref,
