@@ -1,4 +1,7 @@
-"""Policies that drive ``ev_srm_env``: the paper's baseline controllers and the SB3 glue.
+"""Policies that drive ``ev_srm_env``: the paper's two controllers (:mod:`agents.baselines`),
+the evaluation harness (:mod:`agents.evaluate`) and the paper's experiments
+(:mod:`agents.paper`)."""
 
-Empty for now: the package exists so that the project installs both of its import packages.
-"""
+from .baselines import FixedAnglePolicy, LookupTablePolicy
+
+__all__ = ["FixedAnglePolicy", "LookupTablePolicy"]

@@ -9,6 +9,8 @@ electrical periods in periodic steady state.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -42,11 +44,13 @@ class SweepResult(NamedTuple):
 
 
 def sweep(plant: Plant, speed_rpm, theta_on_deg, i_ref, theta_off_deg: float,
-          periods_settle: int = 1, periods_measure: int = 1) -> SweepResult:
+          periods_settle: int = 1, periods_measure: int = 1,
+          progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Steady state at every (speed, θ_on, i_ref) of the given 1-D grids, with θ_off fixed.
 
     Speeds are in rpm (> 0), angles in degrees, currents in A (within the converter limit).
     Each window must be shorter than one period. Raises ``ValueError`` on bad grids.
+    ``progress(done, total)``, if given, is called after each speed (one compiled batch each).
     """
     speeds = np.asarray(speed_rpm, dtype=float)
     ons = np.asarray(theta_on_deg, dtype=float)
@@ -68,11 +72,195 @@ def sweep(plant: Plant, speed_rpm, theta_on_deg, i_ref, theta_off_deg: float,
     grid = np.stack(np.meshgrid(speeds * 2 * math.pi / 60, ons * DEG, currents, indexing="ij"),
                     axis=-1).reshape(-1, 3)
     out = np.zeros((grid.shape[0], L.N_OUT))
-    sweep_steady_state(grid, theta_off_deg * DEG, plant.p, plant.tables.current,
-                       plant.tables.torque, plant.grid, plant.dt, int(periods_settle),
-                       int(periods_measure), out)
+    per_speed = ons.size * currents.size
+    for k in range(speeds.size):  # points are speed-major: one batch per speed
+        rows = slice(k * per_speed, (k + 1) * per_speed)
+        sweep_steady_state(grid[rows], theta_off_deg * DEG, plant.p, plant.tables.current,
+                           plant.tables.torque, plant.grid, plant.dt, int(periods_settle),
+                           int(periods_measure), out[rows])
+        if progress is not None:
+            progress(k + 1, speeds.size)
     shape = (speeds.size, ons.size, currents.size)
     return SweepResult(speeds, ons, currents, float(theta_off_deg),
                        out[:, L.Y_T_MEAN].reshape(shape),
                        (out[:, L.Y_T_MAX] - out[:, L.Y_T_MIN]).reshape(shape),
                        out[:, L.Y_I_RMS].reshape(shape), out[:, L.Y_I_PEAK].reshape(shape))
+
+
+# --- the look-up tables of the paper's controllers ---------------------------------------------
+
+FIXED_ANGLES_DEG = (1.0, 16.0)
+"""θ_on, θ_off (deg) of the paper's normal controller (single-phase excitation)."""
+PROPOSED_THETA_OFF_DEG = 25.0
+"""θ_off (deg) of the paper's proposed controller (multi-phase excitation)."""
+BRAKE_THETA_ON_DEG = 1.0
+"""The θ_on (deg) at which the proposed controller brakes: with θ_off = 25° the env mirrors the
+window [1°, 25°) into [35°, 59°) of the falling-inductance half."""
+DEFAULT_SPEEDS_RPM = tuple(float(s) for s in range(50, 851, 50))
+"""Sweep speeds (rpm): 50 … 850, past the 600 rpm of eq 8's top speed, so the tables still
+cover an overshoot. Below 50 rpm the tables hold their 50 rpm values (the voltage limit does not
+act there)."""
+DEFAULT_THETA_ON_DEG = tuple(float(a) for a in range(-15, 11))
+"""Turn-on angles (deg) of the proposed controller's sweep: the env's action range, 1° apart."""
+DEFAULT_CURRENTS = tuple(0.5 * k for k in range(1, 13))
+"""Current references (A): 0.5 … 6 A, the converter limit."""
+DEFAULT_TORQUE_CMD = tuple(0.1 * k for k in range(0, 43))
+"""Torque commands (N·m) of the look-up table: 0 … 4.2, past the 4.1 N·m peak at 6 A."""
+
+
+class TurnOnTable(NamedTuple):
+    """The proposed controller's look-up table on the grid speed × torque command."""
+
+    speed_rpm: np.ndarray
+    """Motor speeds (rpm), axis 0."""
+    torque_cmd: np.ndarray
+    """Torque commands (N·m), axis 1."""
+    theta_on_deg: np.ndarray
+    """Chosen turn-on angle (deg)."""
+    i_ref: np.ndarray
+    """Chosen current reference (A)."""
+    torque: np.ndarray
+    """Mean torque the choice delivers (N·m): the command, or less where it is out of reach."""
+    i_rms: np.ndarray
+    """RMS phase current of the choice (A)."""
+
+
+def _first_crossing(torque: np.ndarray, currents: np.ndarray, target: float):
+    """The least current (A) whose torque reaches ``target`` along one monotone-in-prefix curve
+    with the origin prepended, linearly interpolated; ``None`` if out of reach."""
+    hit = np.nonzero(torque >= target)[0]
+    if hit.size == 0:
+        return None
+    j = int(hit[0])
+    t0, c0 = (0.0, 0.0) if j == 0 else (torque[j - 1], currents[j - 1])
+    w = 1.0 if torque[j] == t0 else (target - t0) / (torque[j] - t0)
+    return j, w, c0 + w * (currents[j] - c0)
+
+
+def select_turn_on(res: SweepResult, torque_cmd) -> TurnOnTable:
+    """The paper's table: for each speed and torque command, the (θ_on, i_ref) of ``res`` that
+    delivers the torque with the least RMS phase current.
+
+    Along i_ref the torque and RMS current are interpolated linearly (from 0 at 0 A), so i_ref
+    is continuous and θ_on is one of the sweep's angles. Where no angle reaches the command,
+    the point of the largest torque is chosen: the best the drive can do at that speed.
+    """
+    cmd = np.asarray(torque_cmd, dtype=float)
+    if cmd.ndim != 1 or cmd.size < 2 or not np.all(np.diff(cmd) > 0) or cmd[0] < 0:
+        raise ValueError("torque_cmd must be increasing, ≥ 0, with at least two values")
+    shape = (res.speed_rpm.size, cmd.size)
+    on, iref, torque, irms = (np.zeros(shape) for _ in range(4))
+    for s in range(shape[0]):
+        for k, target in enumerate(cmd):
+            best = None
+            for a in range(res.theta_on_deg.size):
+                hit = _first_crossing(res.torque[s, a], res.i_ref, target)
+                if hit is None:
+                    continue
+                j, w, current = hit
+                r0 = 0.0 if j == 0 else res.i_rms[s, a, j - 1]
+                rms = r0 + w * (res.i_rms[s, a, j] - r0)
+                if best is None or rms < best[3]:
+                    best = (res.theta_on_deg[a], current, target, rms)
+            if best is None:  # out of reach: the largest torque at this speed
+                a, j = np.unravel_index(np.argmax(res.torque[s]), res.torque[s].shape)
+                best = (res.theta_on_deg[a], res.i_ref[j], res.torque[s, a, j],
+                        res.i_rms[s, a, j])
+            on[s, k], iref[s, k], torque[s, k], irms[s, k] = best
+    if cmd[0] == 0.0:  # zero torque needs no current at any angle: keep θ_on continuous
+        on[:, 0] = on[:, 1]
+    return TurnOnTable(res.speed_rpm, cmd, on, iref, torque, irms)
+
+
+class ControlTables(NamedTuple):
+    """Everything the paper's two controllers need, from steady-state sweeps of one plant.
+
+    ``fixed`` is the sweep at θ_on = 1°, θ_off = 16° (axis 1 has one angle) and ``fixed_brake``
+    its window mirrored into the falling-inductance half, [44°, 59°). ``proposed`` is the sweep
+    over θ_on at θ_off = 25° and ``proposed_brake`` the mirrored [35°, 59°). ``lut`` is
+    :func:`select_turn_on` of ``proposed``. Braking torques are negative. ``fingerprint`` holds
+    the motor and converter parameters and dt the sweeps were run with (see
+    :func:`control_fingerprint`).
+    """
+
+    fixed: SweepResult
+    fixed_brake: SweepResult
+    proposed: SweepResult
+    proposed_brake: SweepResult
+    lut: TurnOnTable
+    fingerprint: np.ndarray
+
+
+def control_fingerprint(plant: Plant) -> np.ndarray:
+    """The parameters a steady-state table depends on: the motor's and the converter's fields,
+    dt, and a checksum of the magnetic tables (the vehicle plays no part at held speed)."""
+    p = plant.params
+    return np.array([*p.motor, *p.converter, plant.dt, float(np.sum(plant.tables.current)),
+                     float(np.sum(plant.tables.torque))], dtype=float)
+
+
+def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RPM,
+                         theta_on_deg=DEFAULT_THETA_ON_DEG, i_ref=DEFAULT_CURRENTS,
+                         torque_cmd=DEFAULT_TORQUE_CMD,
+                         progress: Callable[[int, int], None] | None = None) -> ControlTables:
+    """Run the four sweeps of :class:`ControlTables` on ``plant`` (default preset
+    ``paper_1hp_8_6``) and select the look-up table. ``progress(done, total)`` counts speeds
+    over all four sweeps."""
+    plant = Plant() if plant is None else plant
+    speeds = np.asarray(speed_rpm, dtype=float)
+    period = math.degrees(plant.params.motor.period)
+    on_f, off_f = FIXED_ANGLES_DEG
+    jobs = [((on_f,), off_f), ((period - off_f,), period - on_f), (theta_on_deg,
+            PROPOSED_THETA_OFF_DEG), ((period - PROPOSED_THETA_OFF_DEG,),
+                                      period - BRAKE_THETA_ON_DEG)]
+    done = [0]
+
+    def tick(_k, _n):
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], len(jobs) * speeds.size)
+
+    fixed, fixed_brake, proposed, proposed_brake = (
+        sweep(plant, speeds, ons, i_ref, off, progress=tick) for ons, off in jobs)
+    return ControlTables(fixed, fixed_brake, proposed, proposed_brake,
+                         select_turn_on(proposed, torque_cmd), control_fingerprint(plant))
+
+
+def save_control_tables(path, tables: ControlTables, command: str = "") -> None:
+    """Write ``tables`` to an NPZ file (no pickle): ``<part>.<field>`` arrays, with the command
+    that built them."""
+    data = {"fingerprint": tables.fingerprint, "command": np.array(command)}
+    for part in ("fixed", "fixed_brake", "proposed", "proposed_brake", "lut"):
+        for field, value in getattr(tables, part)._asdict().items():
+            data[f"{part}.{field}"] = np.asarray(value)
+    np.savez_compressed(path, **data)
+
+
+DEFAULT_TABLES_PATH = Path(__file__).parent / "data" / "control_tables_paper_1hp_8_6.npz"
+"""The shipped tables of the default preset, rebuilt by ``python scripts/build_lut.py``."""
+
+
+def load_control_tables(path=None) -> ControlTables:
+    """Read tables written by :func:`save_control_tables` (default: the shipped ones of the
+    preset ``paper_1hp_8_6``). Raises ``ValueError`` naming a missing array."""
+    path = DEFAULT_TABLES_PATH if path is None else Path(path)
+    with np.load(path, allow_pickle=False) as z:
+        def part(cls, name):
+            try:
+                values = {f: z[f"{name}.{f}"] for f in cls._fields}
+            except KeyError as err:
+                raise ValueError(f"{path}: not a control-table file, missing {err}") from None
+            if cls is SweepResult:
+                values["theta_off_deg"] = float(values["theta_off_deg"])
+            return cls(**values)
+
+        return ControlTables(part(SweepResult, "fixed"), part(SweepResult, "fixed_brake"),
+                             part(SweepResult, "proposed"), part(SweepResult, "proposed_brake"),
+                             part(TurnOnTable, "lut"), z["fingerprint"])
+
+
+def envelope(res: SweepResult) -> tuple[np.ndarray, np.ndarray]:
+    """The torque (N·m) and mechanical power (W) envelope against speed: at each speed of
+    ``res`` the largest mean torque over its angles and currents."""
+    torque = res.torque.reshape(res.speed_rpm.size, -1).max(axis=1)
+    return torque, torque * res.speed_rpm * 2 * math.pi / 60

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Set up .venv if needed, then run the main job: an open-loop acceleration of the paper's vehicle
-# with both of the paper's angle sets; figures and a table under results/.
+# Set up .venv if needed, then run the main job: the paper's two controllers on its two
+# experiments (figures, metrics and the seven claims under results/), then the open-loop
+# acceleration of both angle sets.
 source "$(dirname "${BASH_SOURCE[0]}")/_setup.sh"
-python scripts/open_loop.py "$@"
+python scripts/reproduce_paper.py "$@"
+python scripts/open_loop.py

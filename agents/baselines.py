@@ -1,0 +1,241 @@
+"""The paper's two controllers (section 2.4, fig. 6) as policies that act in ``EVSRM-v0``.
+
+Both close a PI speed loop whose output is a motor torque command, turn the command into a
+current reference and switching angles from steady-state tables
+(:func:`ev_srm_env.steady_state.build_control_tables`), and leave the current to the env's
+hysteresis controller:
+
+* :class:`FixedAnglePolicy`, the normal controller: θ_on = 1°, θ_off = 16° (single-phase
+  excitation). The current reference inverts the torque-to-current curve of those angles at the
+  sweep's lowest speed, 50 rpm, where the current is flat at i_ref: the static curve of a
+  classical torque-controlled drive.
+* :class:`LookupTablePolicy`, the proposed controller: θ_off = 25° (multi-phase excitation), and
+  θ_on and i_ref from the look-up table indexed by torque command and motor speed (the least RMS
+  current that delivers the torque).
+
+**Braking.** A negative torque command is served in the falling-inductance half of the period: the
+policy sends a negative i_ref, which an env made with ``braking=True`` regulates in the window
+mirrored about the aligned position (``EVSRMEnv``'s docstring). The fixed-angle controller brakes
+in [44°, 59°), the mirror of its own window; the proposed one at θ_on = 1° in [35°, 59°). Each
+inverts its braking torque-to-current curve like the motoring one. Without ``braking=True`` a
+negative command coasts (i_ref = 0). :attr:`env_kwargs` are the env arguments each controller
+needs; :func:`agents.evaluate.make_env` applies them.
+
+**Speed loop.** The PI acts on the motor-speed error e = (v_ref − v)·GR/r (rad/s) from the
+observation, once per control period T_s (5 ms by default):
+T* = K_p·e + I, with I += K_i·T_s·e. Its gains place a critically damped pair at ω_n = 10 rad/s
+on the drive's inertia referred to the motor, J = J_m + K_m·m·r²/GR² (0.009 kg·m² with the
+default vehicle): K_p = 2ζω_nJ and K_i = ω_n²J. ω_n is 1.6 Hz, sixty times below the
+100 Hz shaft mode, and 1/ω_n is twenty control periods. With the PI's zero at ω_n/2 a small step
+overshoots by e^(−2) = 13.5 % at t = 2/ω_n = 0.2 s (the tests check it). T* is limited to what
+the tables deliver at the present speed. The integrator is clamped to the same limits and
+frozen while the output saturates in the error's direction (anti-windup), so a long saturated
+acceleration does not wind it up.
+
+**Rollback supervision.** The controllers drive forwards (every scenario's reference is ≥ 0).
+While the vehicle rolls backwards (v < −1 cm/s) against a forward reference and the last
+period's torque acted backwards, they command no current for a period and hold the integrator;
+the next period tries again. A torque that acts backwards for every command then cannot drive
+the vehicle away backwards: the road load and the extra load stop it, and as soon as the
+excitation pulls forwards again it is kept. ``paper_braking``
+needs this. Its 30° angle shift puts every window of θ_off = 25° (θ_on ≥ −15°) into the
+falling-inductance half, so every positive current brakes. Without the supervision both
+controllers then reverse the vehicle at full current. The proposed one, with its longer window,
+reaches the env's runaway fault at −0.2 m/s within half a second.
+
+The policies read only the observation (speeds by :attr:`EVSRMEnv.obs_fields`, scaled by the env's
+documented ``v_scale`` and ``omega_scale``) and convert with ``physical_to_action``. They have
+SB3's ``predict`` signature, so ``stable_baselines3.common.evaluation.evaluate_policy`` takes them
+in place of a model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ev_srm_env.steady_state import (
+    BRAKE_THETA_ON_DEG,
+    FIXED_ANGLES_DEG,
+    PROPOSED_THETA_OFF_DEG,
+    ControlTables,
+    TurnOnTable,
+    control_fingerprint,
+    load_control_tables,
+    select_turn_on,
+)
+
+ROLLBACK_SPEED = 0.01
+"""m/s: below −ROLLBACK_SPEED, with a forward reference and a backward torque, the controllers
+command no current (rollback supervision)."""
+
+
+def _negated(res):
+    """A braking sweep with its (negative) torques as magnitudes."""
+    return res._replace(torque=-res.torque)
+
+
+def _static(table: TurnOnTable) -> TurnOnTable:
+    """``table``'s lowest-speed row at every speed: a speed-independent curve."""
+    rows = [np.broadcast_to(a[:1], a.shape).copy() for a in table[2:]]
+    return TurnOnTable(table.speed_rpm, table.torque_cmd, *rows)
+
+
+class _SpeedPIPolicy:
+    """PI speed control → torque command → (θ_on, i_ref) from two tables (motoring, braking)."""
+
+    env_kwargs: dict = {}
+    """The env arguments this controller needs (angles, braking)."""
+
+    def __init__(self, env, motoring: TurnOnTable, braking: TurnOnTable, brake_on_deg: float,
+                 omega_n: float = 10.0, zeta: float = 1.0):
+        base = env.unwrapped
+        if base.action_mode != "on_current":
+            raise ValueError(f"{type(self).__name__} acts in action_mode='on_current', got "
+                             f"{base.action_mode!r}")
+        if not (math.isfinite(omega_n) and omega_n > 0 and math.isfinite(zeta) and zeta > 0):
+            raise ValueError(f"omega_n and zeta must be > 0, got {omega_n!r}, {zeta!r}")
+        lo, hi = base.theta_on_range
+        used = np.concatenate([motoring.theta_on_deg.ravel(), [brake_on_deg]])
+        if used.min() < lo - 1e-9 or used.max() > hi + 1e-9:
+            raise ValueError(f"the tables' θ_on span {used.min()}…{used.max()}° is outside the "
+                             f"env's theta_on_range_deg {base.theta_on_range}")
+        self.env = base
+        self.motoring, self.braking = motoring, braking
+        self.brake_on = float(brake_on_deg)
+        self.can_brake = bool(base.braking)
+        p = base.base_params
+        self.speed_ratio = base.omega_scale / base.v_scale  # GR / r: rad/s of motor per m/s
+        inertia = p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / self.speed_ratio ** 2
+        self.kp = 2 * zeta * omega_n * inertia
+        self.ki = omega_n ** 2 * inertia
+        self.ts = base.control_dt
+        names = list(base.obs_fields)
+        self._iv, self._iref, self._iw, self._it = (names.index(n) for n in ("v", "v_ref",
+                                                                              "omega_m", "t_e"))
+        self._integral = np.zeros(1)
+
+    def reset(self) -> None:
+        """Clear the speed loop's integrator (call at every episode start)."""
+        self._integral = np.zeros(1)
+
+    # --- the controller ----------------------------------------------------------------------
+    @staticmethod
+    def _lookup(table: TurnOnTable, rpm: np.ndarray, torque: np.ndarray, values: np.ndarray):
+        """Bilinear interpolation of ``values`` (speed × command) at (rpm, torque), clamped."""
+        fs = np.interp(rpm, table.speed_rpm, np.arange(table.speed_rpm.size))
+        fk = np.interp(torque, table.torque_cmd, np.arange(table.torque_cmd.size))
+        s0 = np.minimum(fs.astype(int), table.speed_rpm.size - 2)
+        k0 = np.minimum(fk.astype(int), table.torque_cmd.size - 2)
+        ws, wk = fs - s0, fk - k0
+        return ((1 - ws) * ((1 - wk) * values[s0, k0] + wk * values[s0, k0 + 1])
+                + ws * ((1 - wk) * values[s0 + 1, k0] + wk * values[s0 + 1, k0 + 1]))
+
+    def torque_limits(self, omega_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The least and largest torque (N·m) the tables deliver at motor speed ω_m (rad/s)."""
+        rpm = np.abs(omega_m) * 30 / math.pi
+        top = np.interp(rpm, self.motoring.speed_rpm, self.motoring.torque[:, -1])
+        bottom = (-np.interp(rpm, self.braking.speed_rpm, self.braking.torque[:, -1])
+                  if self.can_brake else np.zeros_like(top))
+        return bottom, top
+
+    def command(self, torque: np.ndarray, omega_m: np.ndarray):
+        """θ_on (deg) and i_ref (A, negative = braking) for torque commands (N·m) at motor
+        speeds ω_m (rad/s)."""
+        rpm = np.abs(omega_m) * 30 / math.pi
+        mag = np.abs(torque)
+        on_m = self._lookup(self.motoring, rpm, mag, self.motoring.theta_on_deg)
+        i_m = self._lookup(self.motoring, rpm, mag, self.motoring.i_ref)
+        i_b = self._lookup(self.braking, rpm, mag, self.braking.i_ref)
+        brake = torque < 0
+        return (np.where(brake, self.brake_on, on_m),
+                np.where(brake, -i_b if self.can_brake else 0.0, i_m))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's signature: ``observation`` of shape (obs,) or (n_envs, obs); ``state`` the
+        integrators (N·m) returned by the previous call, or ``None`` to use the policy's own;
+        ``episode_start`` flags the envs whose integrator restarts. Returns ``(action, state)``.
+        The policy is deterministic (``deterministic`` is accepted for the signature)."""
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.ndim != 2 or obs.shape[1] != len(self.env.obs_fields):
+            raise ValueError(f"observation must have shape ({len(self.env.obs_fields)},) or "
+                             f"(n_envs, {len(self.env.obs_fields)}), got {np.shape(observation)}")
+        n = obs.shape[0]
+        integral = np.array(self._integral if state is None else state, dtype=float).reshape(-1)
+        if integral.size != n:
+            integral = np.zeros(n)
+        if episode_start is not None:
+            integral[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        v = obs[:, self._iv] * self.env.v_scale
+        v_ref = obs[:, self._iref] * self.env.v_scale
+        omega = obs[:, self._iw] * self.env.omega_scale
+        error = (v_ref - v) * self.speed_ratio
+        bottom, top = self.torque_limits(omega)
+        raw = self.kp * error + integral
+        # driven backwards against a forward reference: no current, integrator held
+        rollback = (v < -ROLLBACK_SPEED) & (v_ref >= 0) & (obs[:, self._it] < 0)
+        frozen = ((raw > top) & (error > 0)) | ((raw < bottom) & (error < 0)) | rollback
+        integral = np.clip(np.where(frozen, integral, integral + self.ki * self.ts * error),
+                           bottom, top)
+        torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral, bottom, top))
+        theta_on, i_ref = self.command(torque, omega)
+        actions = np.stack([self.env.physical_to_action(float(a), float(i))
+                            for a, i in zip(theta_on, i_ref, strict=True)])
+        self._integral = integral
+        return (actions[0] if single else actions), integral.copy()
+
+    def __call__(self, observation):
+        """The action alone (for harnesses that take a callable)."""
+        return self.predict(observation)[0]
+
+
+def _check_tables(env, tables: ControlTables) -> None:
+    """Tables built for another motor, converter or dt would command the wrong currents."""
+    if not np.allclose(control_fingerprint(env.unwrapped.plant), tables.fingerprint,
+                       rtol=1e-9, atol=0):
+        raise ValueError("the control tables were built for another motor, converter, dt or "
+                         "magnetic tables than this env's plant: build them for it with "
+                         "ev_srm_env.steady_state.build_control_tables(Plant(params, tables))")
+
+
+class FixedAnglePolicy(_SpeedPIPolicy):
+    """The paper's normal controller: PI speed control, θ_on = 1°, θ_off = 16° (single-phase
+    excitation), i_ref from the static torque-to-current curve of those angles. Needs an env
+    made with ``theta_off_deg=16`` (:attr:`env_kwargs`); ``tables`` default to the shipped ones
+    of the preset ``paper_1hp_8_6``."""
+
+    env_kwargs = {"theta_off_deg": FIXED_ANGLES_DEG[1], "braking": True}
+
+    def __init__(self, env, tables: ControlTables | None = None, omega_n: float = 10.0,
+                 zeta: float = 1.0):
+        tables = load_control_tables() if tables is None else tables
+        _check_tables(env, tables)
+        if abs(env.unwrapped.theta_off - FIXED_ANGLES_DEG[1]) > 1e-9:
+            raise ValueError(f"FixedAnglePolicy needs an env with theta_off_deg="
+                             f"{FIXED_ANGLES_DEG[1]}, got {env.unwrapped.theta_off}")
+        cmd = tables.lut.torque_cmd
+        super().__init__(env, _static(select_turn_on(tables.fixed, cmd)),
+                         _static(select_turn_on(_negated(tables.fixed_brake), cmd)),
+                         FIXED_ANGLES_DEG[0], omega_n, zeta)
+
+
+class LookupTablePolicy(_SpeedPIPolicy):
+    """The paper's proposed controller: PI speed control, θ_off = 25° (multi-phase excitation),
+    θ_on and i_ref from the look-up table indexed by torque command and motor speed. Needs an
+    env made with ``theta_off_deg=25`` (the default; :attr:`env_kwargs`)."""
+
+    env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True}
+
+    def __init__(self, env, tables: ControlTables | None = None, omega_n: float = 10.0,
+                 zeta: float = 1.0):
+        tables = load_control_tables() if tables is None else tables
+        _check_tables(env, tables)
+        if abs(env.unwrapped.theta_off - tables.proposed.theta_off_deg) > 1e-9:
+            raise ValueError(f"LookupTablePolicy needs an env with theta_off_deg="
+                             f"{tables.proposed.theta_off_deg}, got {env.unwrapped.theta_off}")
+        super().__init__(env, tables.lut,
+                         select_turn_on(_negated(tables.proposed_brake), tables.lut.torque_cmd),
+                         BRAKE_THETA_ON_DEG, omega_n, zeta)

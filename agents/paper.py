@@ -1,0 +1,153 @@
+"""The paper's experiments (Tables 1 and 2, figs 7–10) with the two baselines, and its claims.
+
+:func:`run_experiments` runs both controllers on ``paper_cycle`` and ``paper_braking`` through
+the evaluation harness. :func:`check_claims` tests the paper's seven claims on those records and
+on the steady-state tables. Each claim is a :class:`Claim` that says whether it holds and with
+which numbers. ``scripts/reproduce_paper.py`` draws the figures and writes the tables, and
+``tests/test_paper.py`` asserts every claim.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ev_srm_env.steady_state import ControlTables, envelope
+
+from .evaluate import episode_metrics, evaluate
+
+POLICIES = {"fixed": "normal controller (θ_on 1°, θ_off 16°)",
+            "lut": "proposed controller (look-up table, θ_off 25°)"}
+SCENARIOS = ("paper_cycle", "paper_braking")
+CRUISE = 0.38
+"""m/s: the cruise reference of ``paper_braking`` (:func:`ev_srm_env.reference.paper_braking`)."""
+
+
+class Claim(NamedTuple):
+    """One of the paper's claims, as measured here."""
+
+    number: int
+    text: str
+    holds: bool
+    evidence: str
+
+
+def run_experiments(seeds=(0,)) -> dict[tuple[str, str], tuple[dict, list[dict]]]:
+    """Both baselines on both paper scenarios: ``{(policy, scenario): (metrics, records)}``."""
+    return {(pol, sc): evaluate(pol, sc, seeds=seeds) for sc in SCENARIOS for pol in POLICIES}
+
+
+def _at(record: dict, t: float) -> int:
+    """Index of the first step that ends at or after ``t`` (s)."""
+    return int(np.searchsorted(record["time"], t - 1e-9))
+
+
+def time_to(record: dict, start: float, cond) -> float:
+    """Seconds from ``start`` until ``cond(v)`` first holds (``inf`` if never)."""
+    k = _at(record, start)
+    hit = np.nonzero(cond(record["v"][k:]))[0]
+    return float(record["time"][k + hit[0]] - start) if hit.size else math.inf
+
+
+def constant_power_ratio(res, fraction: float = 0.8) -> float:
+    """The constant-power speed ratio of an envelope: the highest over the lowest speed at which
+    the power is at least ``fraction`` of its peak (over the sweep's speeds)."""
+    _, power = envelope(res)
+    speeds = res.speed_rpm[power >= fraction * power.max()]
+    return float(speeds.max() / speeds.min())
+
+
+def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0) -> list[Claim]:
+    """The paper's seven claims (sections 3.1 and 3.2) on the records of
+    :func:`run_experiments` (those of its ``seed_index``-th seed) and on the steady-state
+    ``tables``."""
+    rec = {key: recs[seed_index] for key, (_, recs) in runs.items()}
+    met = {key: episode_metrics(r) for key, r in rec.items()}
+    fc, lc = rec["fixed", "paper_cycle"], rec["lut", "paper_cycle"]
+    fb, lb = rec["fixed", "paper_braking"], rec["lut", "paper_braking"]
+    claims = []
+
+    t98_f = dict(met["fixed", "paper_cycle"]["t98"])
+    t98_l = dict(met["lut", "paper_cycle"]["t98"])
+    claims.append(Claim(1, "the proposed controller accelerates faster (98 % of each step)",
+                        all(t98_l[lv] < t98_f[lv] for lv in (0.3, 0.6)),
+                        "; ".join(f"{lv} m/s in {t98_l[lv]:.3f} s vs {t98_f[lv]:.3f} s"
+                                  for lv in (0.3, 0.6))))
+
+    top = {name: float(r["v"][_at(r, 3.5):_at(r, 7.0)].max()) for name, r in (("f", fc),
+                                                                              ("l", lc))}
+    claims.append(Claim(2, "it reaches a higher vehicle velocity; the normal one cannot reach "
+                           "0.6 m/s", top["l"] >= 0.98 * 0.6 > top["f"],
+                        f"top speed over 3.5–7 s {top['l']:.3f} vs {top['f']:.3f} m/s"))
+
+    # the first acceleration: both at the 6 A limit from rest
+    k0, k1 = _at(fc, 1.0), _at(fc, 1.0 + min(t98_f[0.3], t98_l[0.3]))
+    torque = {name: float(np.mean(r["t_e_mean"][k0:k1])) for name, r in (("f", fc), ("l", lc))}
+    peak = {name: float(np.mean(r["i_ref"][k0:k1])) for name, r in (("f", fc), ("l", lc))}
+    six = [int(np.argmin(np.abs(tables.fixed.speed_rpm - s))) for s in (300.0, 600.0)]
+    sweep_ratio = [float(tables.proposed.torque[s, :, -1].max() / tables.fixed.torque[s, 0, -1])
+                   for s in six]
+    claims.append(Claim(3, "more motor torque with the same phase current (steady state at the "
+                           "same i_ref; in the cycle's first acceleration, with less)",
+                        torque["l"] > 1.1 * torque["f"] and peak["l"] <= peak["f"]
+                        and min(sweep_ratio) > 2.0,
+                        f"first acceleration at i_ref {peak['l']:.2f} vs {peak['f']:.2f} A: mean "
+                        f"torque {torque['l']:.3f} vs {torque['f']:.3f} N·m; steady state at 6 A:"
+                        f" ×{sweep_ratio[0]:.1f} at 300 rpm, ×{sweep_ratio[1]:.1f} at 600 rpm"))
+
+    dist = (met["lut", "paper_cycle"]["distance"], met["fixed", "paper_cycle"]["distance"])
+    claims.append(Claim(4, "greater distance over the cycle", dist[0] > dist[1],
+                        f"{dist[0]:.3f} vs {dist[1]:.3f} m"))
+
+    cpsr = (constant_power_ratio(tables.proposed), constant_power_ratio(tables.fixed))
+    peak_p = (envelope(tables.proposed)[1].max(), envelope(tables.fixed)[1].max())
+    claims.append(Claim(5, "an extended constant-power region on the torque/power–speed envelope",
+                        cpsr[0] > 2 * cpsr[1],
+                        f"speed range at ≥ 80 % of peak power ×{cpsr[0]:.2f} vs ×{cpsr[1]:.2f} "
+                        f"(peak power {peak_p[0]:.0f} vs {peak_p[1]:.0f} W)"))
+
+    sag = {name: float(np.mean(r["v"][_at(r, 6.0):_at(r, 10.0)])) for name, r in (("f", fb),
+                                                                                 ("l", lb))}
+    claims.append(Claim(6, "it holds the cruise speed under the extra 60 N load; the normal one "
+                           "sags", abs(sag["l"] - CRUISE) < 0.01 and sag["f"] < CRUISE - 0.03,
+                        f"mean speed over 6–10 s {sag['l']:.3f} vs {sag['f']:.3f} m/s "
+                        f"(reference {CRUISE})"))
+
+    v10 = {name: float(r["v"][_at(r, 10.0) - 1]) for name, r in (("f", fb), ("l", lb))}
+    brake = {name: time_to(r, 10.0, lambda v, n=name: v < 0.5 * v10[n])
+             for name, r in (("f", fb), ("l", lb))}
+    back = {name: time_to(r, 14.0, lambda v: v >= 0.98 * CRUISE) for name, r in (("f", fb),
+                                                                                 ("l", lb))}
+    claims.append(Claim(7, "it responds faster to the shifted angle and re-accelerates faster "
+                           "when it ends", brake["l"] < brake["f"] and back["l"] < back["f"],
+                        f"speed halved {brake['l']:.3f} vs {brake['f']:.3f} s after the shift; "
+                        f"98 % of {CRUISE} m/s {back['l']:.3f} vs {back['f']:.3f} s after it ends"))
+    return claims
+
+
+def waveform(record: dict, t: float, plant=None) -> np.ndarray:
+    """Phase currents and voltages at the operating point of ``record`` at time ``t`` (s): its
+    θ_on, θ_off, i_ref and motor speed, held in a dynamometer run (``plant``, default preset)
+    for one settling and one traced electrical period. Returns the trace (layout ``TR_*``:
+    time, θ, ω_m, V, T_e, then each phase's current (A) and voltage (V)), time from 0."""
+    from ev_srm_env import Plant
+
+    plant = Plant() if plant is None else plant
+    k = _at(record, t)
+    omega = float(record["omega_m"][k])
+    if omega <= 0:
+        raise ValueError(f"the motor is not turning at t = {t} s")
+    on, off, i_ref = (float(record[f][k]) for f in ("theta_on_deg", "theta_off_deg", "i_ref"))
+    if i_ref < 0:  # braking: the env's mirrored window
+        period = math.degrees(plant.params.motor.period)
+        on, off = period - off, period - on
+    p = plant.params
+    plant.reset(v=omega * p.vehicle.r_wheel / p.drivetrain.gear_ratio)
+    n = int(math.ceil(p.motor.period / (omega * plant.dt)))
+    plant.step(math.radians(on), math.radians(off), abs(i_ref), n, hold_speed=True)
+    _, trace = plant.step(math.radians(on), math.radians(off), abs(i_ref), n, hold_speed=True,
+                          trace_every=5)
+    trace[:, 0] -= trace[0, 0]
+    return trace

@@ -1,0 +1,183 @@
+"""The look-up tables and the paper's two controllers as policies."""
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.baselines import FixedAnglePolicy, LookupTablePolicy
+from agents.evaluate import make_env, make_policy, run_episode
+from ev_srm_env import Plant
+from ev_srm_env.reference import from_arrays
+from ev_srm_env.steady_state import (
+    DEFAULT_TABLES_PATH,
+    SweepResult,
+    control_fingerprint,
+    load_control_tables,
+    save_control_tables,
+    select_turn_on,
+    sweep,
+)
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_control_tables()
+
+
+def _toy_sweep():
+    """Two speeds × two angles × three currents with known answers."""
+    torque = np.array([[[1.0, 2.0, 3.0], [0.5, 1.5, 2.5]],
+                       [[0.2, 0.4, 0.5], [0.3, 0.6, 0.8]]])
+    i_rms = np.array([[[1.0, 2.0, 3.0], [0.4, 1.2, 2.0]],
+                      [[1.0, 2.0, 3.0], [0.5, 1.0, 1.5]]])
+    return SweepResult(np.array([100.0, 500.0]), np.array([-5.0, 1.0]), np.array([2.0, 4.0, 6.0]),
+                       25.0, torque, np.zeros_like(torque), i_rms, np.zeros_like(torque))
+
+
+def test_selection_takes_the_least_rms_current_that_reaches_the_torque():
+    lut = select_turn_on(_toy_sweep(), [0.0, 1.0, 2.0, 3.0])
+    # 100 rpm, 1 N·m: angle −5° needs 2 A at 1.0 A rms; 1° needs 3 A (halfway 0.5→1.5 N·m)
+    # at 0.8 A rms, so 1° wins
+    assert (lut.theta_on_deg[0, 1], lut.i_ref[0, 1], lut.i_rms[0, 1]) == (1.0, 3.0, 0.8)
+    # 2 N·m: −5° at 4 A (2.0 A rms) vs 1° at 5 A (1.6 A rms)
+    assert (lut.theta_on_deg[0, 2], lut.i_ref[0, 2]) == (1.0, 5.0)
+    # 3 N·m only −5° reaches, at 6 A
+    assert (lut.theta_on_deg[0, 3], lut.i_ref[0, 3], lut.torque[0, 3]) == (-5.0, 6.0, 3.0)
+    # 500 rpm: 1 N·m is out of reach, so the largest torque (0.8 at 1°, 6 A) is chosen
+    assert (lut.theta_on_deg[1, 1], lut.i_ref[1, 1], lut.torque[1, 1]) == (1.0, 6.0, 0.8)
+    # zero torque takes no current, with the angle of the next command (no jump at 0)
+    assert lut.i_ref[0, 0] == 0.0 and lut.theta_on_deg[0, 0] == lut.theta_on_deg[0, 1]
+    with pytest.raises(ValueError, match="torque_cmd"):
+        select_turn_on(_toy_sweep(), [1.0, 0.5])
+
+
+def test_shipped_tables_are_the_selection_of_their_own_sweep(shipped):
+    again = select_turn_on(shipped.proposed, shipped.lut.torque_cmd)
+    for a, b in zip(again, shipped.lut, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.array_equal(shipped.fingerprint, control_fingerprint(Plant()))
+
+
+@pytest.mark.slow
+def test_shipped_tables_match_a_fresh_sweep_of_the_default_plant(shipped):
+    """If the physics changes, the package data is stale: rebuild with scripts/build_lut.py."""
+    plant = Plant()
+    s = int(np.argmin(np.abs(shipped.proposed.speed_rpm - 300.0)))
+    for res in shipped[:4]:
+        fresh = sweep(plant, res.speed_rpm[s:s + 1], res.theta_on_deg, res.i_ref,
+                      res.theta_off_deg)
+        np.testing.assert_allclose(fresh.torque[0], res.torque[s], rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(fresh.i_rms[0], res.i_rms[s], rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_table_entries_deliver_their_torque_in_the_plant(shipped):
+    """An independent check of the selection and its interpolation along the 0.5 A current
+    grid: run the chosen (θ_on, i_ref) at constant speed and get the commanded torque back."""
+    lut, plant = shipped.lut, Plant()
+    errors = []
+    for s in range(0, lut.speed_rpm.size, 2):
+        for k in range(3, lut.torque_cmd.size, 4):
+            if lut.torque[s, k] < lut.torque_cmd[k]:
+                continue  # out of reach at this speed: the table holds the largest torque
+            got = sweep(plant, [lut.speed_rpm[s]], [lut.theta_on_deg[s, k]], [lut.i_ref[s, k]],
+                        shipped.proposed.theta_off_deg).torque[0, 0, 0]
+            errors.append(abs(got / lut.torque_cmd[k] - 1))
+    assert len(errors) > 30
+    assert np.median(errors) < 0.01 and max(errors) < 0.10
+
+
+def test_tables_round_trip_and_bad_files_are_named(shipped, tmp_path):
+    path = tmp_path / "t.npz"
+    save_control_tables(path, shipped, command="test")
+    back = load_control_tables(path)
+    np.testing.assert_array_equal(back.lut.i_ref, shipped.lut.i_ref)
+    assert back.fixed.theta_off_deg == shipped.fixed.theta_off_deg == 16.0
+    np.savez(tmp_path / "bad.npz", x=np.zeros(2))
+    with pytest.raises(ValueError, match="missing"):
+        load_control_tables(tmp_path / "bad.npz")
+    assert DEFAULT_TABLES_PATH.is_file()
+
+
+def test_policies_refuse_an_env_they_do_not_fit(shipped):
+    with pytest.raises(ValueError, match="theta_off_deg=16"):
+        FixedAnglePolicy(make_env(None, "paper_cycle"), shipped)
+    with pytest.raises(ValueError, match="theta_off_deg=25"):
+        LookupTablePolicy(make_env("fixed", "paper_cycle"), shipped)
+    with pytest.raises(ValueError, match="on_current"):
+        LookupTablePolicy(make_env("lut", "paper_cycle", action_mode="on_off_current"), shipped)
+    with pytest.raises(ValueError, match="theta_on_range"):
+        LookupTablePolicy(make_env("lut", "paper_cycle", theta_on_range_deg=(-5.0, 10.0)),
+                          shipped)
+    from ev_srm_env.params import paper_1hp_8_6
+
+    p = paper_1hp_8_6()
+    other = p._replace(converter=p.converter._replace(u_dc=48.0))
+    with pytest.raises(ValueError, match="another motor"):
+        LookupTablePolicy(make_env("lut", "paper_cycle", params=other), shipped)
+
+
+def test_predict_is_sb3_shaped_and_its_state_is_the_integrator(shipped):
+    env = make_env("lut", "paper_cycle")
+    pol = LookupTablePolicy(env, shipped)
+    obs, _ = env.reset(seed=0)
+    names = env.unwrapped.obs_fields
+    obs = obs.copy()
+    obs[names.index("v_ref")] = 0.5  # 0.3 m/s of error at rest: full torque
+    action, state = pol.predict(obs)
+    assert action.shape == (2,) and action.dtype == np.float32 and state.shape == (1,)
+    assert env.action_space.contains(action)
+    phys = env.unwrapped.action_to_physical(action)
+    assert phys.i_ref == pytest.approx(6.0, abs=0.05)  # the torque limit at rest is 6 A's
+    # saturated in the error's direction: the integrator is frozen (anti-windup)
+    _, again = pol.predict(obs, state=state)
+    assert again == state
+    small = obs.copy()
+    small[names.index("v_ref")] = 0.01  # 6 mm/s of error: far from saturation
+    batch, state2 = pol.predict(np.stack([small, small]), state=None)
+    assert batch.shape == (2, 2) and state2.shape == (2,)
+    # the integrator grows by K_i·T_s·e under a constant error, and episode_start clears it
+    _, grown = pol.predict(np.stack([small, small]), state=state2)
+    error = 0.01 * env.unwrapped.v_scale * pol.speed_ratio
+    np.testing.assert_allclose(grown - state2, pol.ki * pol.ts * error)
+    _, cleared = pol.predict(np.stack([small, small]), state=grown, episode_start=[True, False])
+    assert cleared[0] < cleared[1]
+    pol.reset()
+    with pytest.raises(ValueError, match="observation"):
+        pol.predict(np.zeros(5))
+
+
+def test_negative_torque_brakes_only_when_the_env_allows_it(shipped):
+    for braking in (True, False):
+        env = make_env("fixed", "paper_cycle", braking=braking)
+        pol = FixedAnglePolicy(env, shipped)
+        theta_on, i_ref = pol.command(np.array([-0.5, 0.5]), np.array([30.0, 30.0]))
+        assert i_ref[1] > 0 and theta_on[1] == 1.0
+        assert (i_ref[0] < 0) if braking else (i_ref[0] == 0.0)
+        low, high = pol.torque_limits(np.array([30.0]))
+        assert high[0] > 2.0 and ((low[0] < -1.0) if braking else (low[0] == 0.0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fixed", "lut"])
+def test_a_small_step_overshoots_as_the_pi_design_says(name):
+    """Critically damped poles at ω_n = 10 rad/s with the PI's zero at ω_n/2: a small step
+    overshoots by e^(−2) = 13.5 % at t = 2/ω_n = 0.2 s. This checks the gains and the inertia
+    they were designed on against the plant."""
+    scenario = from_arrays([0, 0.5, 2.0, 2.0, 3.0], [0, 0.3, 0.3, 0.32, 0.32])
+    env = make_env(name, scenario)
+    rec = run_episode(env, make_policy(name, env), seed=0)
+    k = int(np.searchsorted(rec["time"], 2.0))
+    rel = (rec["v"][k:] - 0.32) / 0.02
+    assert rel.max() == pytest.approx(math.exp(-2), abs=0.03)
+    assert rec["time"][k + int(np.argmax(rel))] - 2.0 == pytest.approx(0.2, abs=0.03)
+
+
+def test_sb3_evaluate_policy_takes_a_baseline(shipped):
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(make_env("fixed", from_arrays([0, 0.05], [0.0, 0.0])))
+    mean, _ = evaluate_policy(FixedAnglePolicy(env, shipped), env, n_eval_episodes=1)
+    assert mean == 0.0  # at rest, tracking a standstill: the reward is 0 every step
