@@ -1,0 +1,17 @@
+# SB3 PPO on EVSRM-v0, in rl-zoo3's format (python -m rl_zoo3.train --algo ppo --env EVSRM-v0
+# --gym-packages ev_srm_env --conf-file scripts/hyperparams/ppo.yml). scripts/train.py reads
+# the same file.
+EVSRM-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  n_envs: 8
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"

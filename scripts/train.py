@@ -1,0 +1,198 @@
+"""Train an SB3 agent (PPO, SAC or TD3) on ``EVSRM-v0``.
+
+    python scripts/train.py --algo sac --seed 0            # hyperparameters: scripts/hyperparams/
+    python scripts/train.py --algo ppo --timesteps 20000 --env-kwargs '{"episode_s": 10}'
+
+The hyperparameters come from ``scripts/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by the
+env id). Training envs: ``Monitor``-wrapped, seeded, the ``random`` scenario with the domain
+randomisation of ``--randomize``, and ``VecNormalize`` when the file asks for it. The evaluation
+callback runs held-out scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
+``runs/EVSRM-v0__<algo>__<seed>/``:
+
+* ``best/best_model.zip`` and ``best/vecnormalize.pkl``: the best on the held-out scenarios;
+* ``final/model.zip`` and ``final/vecnormalize.pkl``;
+* ``checkpoints/`` (with their normalisation statistics), ``eval/evaluations.npz``;
+* ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
+* ``args.json``: the arguments and hyperparameters of the run.
+
+``python scripts/evaluate.py --policy runs/…/best/best_model.zip`` evaluates a model beside the
+baselines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "EVSRM-v0"
+ALGOS = ("ppo", "sac", "td3")
+NOT_ALGO_KWARGS = ("n_timesteps", "policy", "normalize", "n_envs", "noise_type", "noise_std")
+
+
+@dataclass
+class Args:
+    algo: str = field(default="sac", metadata={"help": "ppo, sac or td3"})
+    seed: int = field(default=0, metadata={"help": "seed of the agent and of the envs"})
+    timesteps: int = field(default=0, metadata={"help": "env steps (0: the file's n_timesteps)"})
+    n_envs: int = field(default=0, metadata={"help": "parallel envs (0: the file's, or 1)"})
+    conf_file: str = field(default="", metadata={
+        "help": "rl-zoo3 hyperparameter file (default scripts/hyperparams/<algo>.yml)"})
+    hyperparams: str = field(default="{}", metadata={
+        "help": "JSON overriding the file's hyperparameters, e.g. '{\"learning_starts\": 100}'"})
+    env_kwargs: str = field(default="{}", metadata={
+        "help": "JSON of EVSRM-v0 arguments, e.g. '{\"reward_weights\": {\"i_rms\": 0.05}}'"})
+    randomize: str = field(default="grade,load,mass,wind", metadata={
+        "help": "domain randomisation of the random scenario (comma-separated, '' for none)"})
+    eval_scenarios: str = field(default="paper_cycle,paper_braking,ece15", metadata={
+        "help": "held-out scenarios of the evaluation callback (one episode each)"})
+    eval_freq: int = field(default=25_000, metadata={"help": "env steps between evaluations"})
+    checkpoint_freq: int = field(default=100_000, metadata={"help": "env steps between saves"})
+    max_minutes: int = field(default=0, metadata={
+        "help": "stop after this many minutes of training (0: no limit)"})
+    threads: int = field(default=1, metadata={
+        "help": "torch threads (1 is faster than 2 on a 2-core machine)"})
+    out: str = field(default="runs", metadata={"help": "folder of the runs"})
+    progress_bar: bool = field(default=True, metadata={"help": "SB3's progress bar"})
+
+
+def parse_args(argv=None) -> Args:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    for f in dataclasses.fields(Args):
+        flag = "--" + f.name.replace("_", "-")
+        if f.type in ("bool", bool):
+            ap.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
+                            help=f.metadata["help"])
+        else:
+            kind = {"int": int, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
+            ap.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])
+    args = Args(**vars(ap.parse_args(argv)))
+    if args.algo not in ALGOS:
+        raise SystemExit(f"--algo must be one of {ALGOS}, got {args.algo!r}")
+    return args
+
+
+def load_hyperparams(path: Path) -> dict:
+    """The ``EVSRM-v0`` entry of an rl-zoo3 hyperparameter file."""
+    import yaml
+
+    with open(path) as f:
+        conf = yaml.safe_load(f)
+    if ENV_ID not in conf:
+        raise SystemExit(f"{path} has no entry for {ENV_ID}")
+    return dict(conf[ENV_ID])
+
+
+def _eval_kwargs(text: str) -> dict:
+    """rl-zoo3 writes dict-valued hyperparameters as Python expressions."""
+    import torch
+
+    return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": torch.nn}) if text else {}
+
+
+def train(args: Args) -> Path:
+    import gymnasium as gym
+    import numpy as np
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CheckpointCallback,
+        EvalCallback,
+    )
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
+
+    torch.set_num_threads(args.threads)
+    conf_file = Path(args.conf_file or ROOT / "scripts" / "hyperparams" / f"{args.algo}.yml")
+    hp = {**load_hyperparams(conf_file), **json.loads(args.hyperparams)}
+    timesteps = int(args.timesteps or hp["n_timesteps"])
+    n_envs = int(args.n_envs or hp.get("n_envs", 1))
+    normalize = hp.get("normalize", False)
+    normalize = _eval_kwargs(normalize) if isinstance(normalize, str) else (
+        {} if normalize is True else None)
+    env_kwargs = json.loads(args.env_kwargs)
+    randomize = tuple(r for r in args.randomize.split(",") if r)
+    run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
+    run.mkdir(parents=True, exist_ok=True)
+
+    venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=args.seed, vec_env_cls=DummyVecEnv,
+                        env_kwargs={"scenario": "random", "randomize": randomize, **env_kwargs})
+    scenarios = [s for s in args.eval_scenarios.split(",") if s]
+    eval_env = DummyVecEnv([lambda s=s: Monitor(gym.make(ENV_ID, scenario=s, **env_kwargs))
+                            for s in scenarios])
+    eval_env.seed(10_000 + args.seed)  # seeds never used in training
+    if normalize is not None:
+        gamma = float(hp.get("gamma", 0.99))
+        venv = VecNormalize(venv, gamma=gamma, **normalize)
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
+                                **{k: v for k, v in normalize.items() if k != "norm_reward"})
+
+    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KWARGS}
+    kwargs["policy_kwargs"] = _eval_kwargs(kwargs.get("policy_kwargs", ""))
+    if hp.get("noise_type") == "normal":
+        n_act = venv.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_act),
+                                                   float(hp["noise_std"]) * np.ones(n_act))
+    cls = getattr(sb3, args.algo.upper())
+    model = cls(hp.get("policy", "MlpPolicy"), venv, seed=args.seed, device="cpu", verbose=0,
+                tensorboard_log=str(run / "tb"), **kwargs)
+
+    class SaveNormalizer(BaseCallback):
+        """Saves the best model's normalisation statistics beside it."""
+
+        def _on_step(self) -> bool:
+            if isinstance(venv, VecNormalize):
+                venv.save(str(run / "best" / "vecnormalize.pkl"))
+            return True
+
+    class StopAfter(BaseCallback):
+        """Stops the training after ``args.max_minutes`` of wall-clock time."""
+
+        def _on_step(self) -> bool:
+            return time.perf_counter() - t0 < 60 * args.max_minutes
+
+    callbacks = [StopAfter()] if args.max_minutes else []
+    callbacks += [
+        EvalCallback(eval_env, n_eval_episodes=len(scenarios),
+                     eval_freq=max(args.eval_freq // n_envs, 1),
+                     best_model_save_path=str(run / "best"), log_path=str(run / "eval"),
+                     deterministic=True, callback_on_new_best=SaveNormalizer(), verbose=0),
+        CheckpointCallback(save_freq=max(args.checkpoint_freq // n_envs, 1),
+                           save_path=str(run / "checkpoints"), name_prefix="model",
+                           save_vecnormalize=normalize is not None),
+    ]
+    (run / "args.json").write_text(json.dumps(
+        {"args": dataclasses.asdict(args), "hyperparams": hp, "conf_file": str(conf_file),
+         "timesteps": timesteps, "n_envs": n_envs}, indent=2, default=str))
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=args.progress_bar,
+                tb_log_name="tb")
+    elapsed = time.perf_counter() - t0
+    (run / "final").mkdir(exist_ok=True)
+    model.save(run / "final" / "model.zip")
+    if isinstance(venv, VecNormalize):
+        venv.save(str(run / "final" / "vecnormalize.pkl"))
+    done = model.num_timesteps
+    (run / "final" / "timing.json").write_text(json.dumps({"timesteps": done,
+                                                           "seconds": round(elapsed, 1)}))
+    print(f"{done} steps in {elapsed:.0f} s ({done / elapsed:.0f} steps/s); wrote {run}")
+    return run
+
+
+def main(argv=None) -> int:
+    train(parse_args(argv))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""Smoke trainings with scripts/train.py: PPO and SAC run end to end, save, and reload."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.evaluate import SB3Policy, evaluate
+from ev_srm_env.reference import from_arrays
+
+pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _train_module():
+    spec = importlib.util.spec_from_file_location("train", ROOT / "scripts" / "train.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["train"] = module  # dataclasses resolve annotations through sys.modules
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("algo, extra", [
+    ("ppo", ["--n-envs", "2", "--hyperparams",
+             '{"n_steps": 512, "batch_size": 256, "n_epochs": 2}']),
+    ("sac", ["--hyperparams", '{"learning_starts": 500, "train_freq": 4, "gradient_steps": 1}']),
+])
+def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
+    train = _train_module()
+    args = train.parse_args(["--algo", algo, "--timesteps", "2048", "--eval-freq", "1024",
+                             "--eval-scenarios", "paper_cycle", "--out", str(tmp_path),
+                             "--env-kwargs", '{"episode_s": 2.0}', "--no-progress-bar", *extra])
+    run = train.train(args)
+    assert run.name == f"EVSRM-v0__{algo}__0"
+    saved = json.loads((run / "args.json").read_text())
+    assert saved["timesteps"] == 2048 and saved["args"]["algo"] == algo
+    evals = np.load(run / "eval" / "evaluations.npz")
+    assert evals["timesteps"].size >= 1 and np.all(np.isfinite(evals["results"]))
+    for model in (run / "final" / "model.zip", run / "best" / "best_model.zip"):
+        policy = SB3Policy(model)
+        assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
+    # the reloaded final model acts as the trained one did, through the harness
+    metrics, records = evaluate(str(run / "final" / "model.zip"),
+                                from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
+    assert records[0]["v"].size == 100 and np.isfinite(metrics["rmse"])
+
+
+def test_bad_arguments_are_refused():
+    train = _train_module()
+    with pytest.raises(SystemExit):
+        train.parse_args(["--algo", "dqn"])
