@@ -19,7 +19,8 @@ __version__ = "0.1.0"
 # Gymnasium 1.x loads no entry points: registration happens on import. The episode's time limit
 # is the scenario's, applied by the env itself (truncation), so no TimeLimit is registered.
 if "EVSRM-v0" not in registry:
-    register(id="EVSRM-v0", entry_point="ev_srm_env.env:EVSRMEnv")
+    register(id="EVSRM-v0", entry_point="ev_srm_env.env:EVSRMEnv",
+             vector_entry_point="ev_srm_env.vector:EVSRMVectorEnv")
 
 __all__ = [
     "PRESETS",

@@ -128,6 +128,16 @@ class Plant:
         self.params = params
         self.p[:] = pack_params(params)
 
+    def adopt_buffers(self, state: np.ndarray, p: np.ndarray) -> None:
+        """Keep the state and the packed parameters in the given arrays (rows of a batch's
+        arrays, so that many plants step in one compiled call); their contents are copied in."""
+        if state.shape != self.state.shape or p.shape != self.p.shape or state.dtype != float:
+            raise ValueError(f"buffers must be float64 of shapes {self.state.shape} and "
+                             f"{self.p.shape}")
+        state[:] = self.state
+        p[:] = self.p
+        self.state, self.p = state, p
+
     def reset(self, v: float = 0.0, theta: float = 0.0) -> None:
         """Rest state with vehicle velocity ``v`` (m/s), the motor turning with it (eqs 11, 16),
         no flux, and rotor angle ``theta`` (rad)."""

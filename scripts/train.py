@@ -4,9 +4,11 @@
     python scripts/train.py --algo ppo --timesteps 20000 --env-kwargs '{"episode_s": 10}'
 
 The hyperparameters come from ``scripts/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by the
-env id). Training envs: ``Monitor``-wrapped, seeded, the ``random`` scenario with the domain
-randomisation of ``--randomize``, and ``VecNormalize`` when the file asks for it. The evaluation
-callback runs held-out scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
+env id). Training envs: the ``random`` scenario with the domain randomisation of
+``--randomize``, seeded, under ``VecMonitor``. With ``n_envs`` > 1 they step in one compiled
+call (the batched env, 1.1–1.6× faster than DummyVecEnv; ``--no-batched`` for DummyVecEnv).
+``VecNormalize`` wraps them when the file asks for it. The evaluation callback runs held-out
+scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
 ``runs/EVSRM-v0__<algo>__<seed>/``:
 
 * ``best/best_model.zip`` and ``best/vecnormalize.pkl``: the best on the held-out scenarios;
@@ -58,6 +60,8 @@ class Args:
     threads: int = field(default=1, metadata={
         "help": "torch threads (1 is faster than 2 on a 2-core machine)"})
     out: str = field(default="runs", metadata={"help": "folder of the runs"})
+    batched: bool = field(default=True, metadata={
+        "help": "with n_envs > 1, step all training envs in one compiled call (EVSRMVecEnv)"})
     progress_bar: bool = field(default=True, metadata={"help": "SB3's progress bar"})
 
 
@@ -105,12 +109,11 @@ def train(args: Args) -> Path:
         CheckpointCallback,
         EvalCallback,
     )
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.noise import NormalActionNoise
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
+    from agents.vec_env import EVSRMVecEnv
 
     torch.set_num_threads(args.threads)
     conf_file = Path(args.conf_file or ROOT / "scripts" / "hyperparams" / f"{args.algo}.yml")
@@ -125,11 +128,16 @@ def train(args: Args) -> Path:
     run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
     run.mkdir(parents=True, exist_ok=True)
 
-    venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=args.seed, vec_env_cls=DummyVecEnv,
-                        env_kwargs={"scenario": "random", "randomize": randomize, **env_kwargs})
+    train_kwargs = {"scenario": "random", "randomize": randomize, **env_kwargs}
+    if args.batched and n_envs > 1:  # one compiled call for all vehicles (same trajectories)
+        venv = VecMonitor(EVSRMVecEnv(n_envs, **train_kwargs))
+    else:
+        venv = VecMonitor(DummyVecEnv([lambda: gym.make(ENV_ID, **train_kwargs)] * n_envs))
+    venv.seed(args.seed)  # sub-env k gets seed + k, as make_vec_env does
     scenarios = [s for s in args.eval_scenarios.split(",") if s]
-    eval_env = DummyVecEnv([lambda s=s: Monitor(gym.make(ENV_ID, scenario=s, **env_kwargs))
-                            for s in scenarios])
+    # the same wrappers as training, so that EvalCallback can sync the normalisation
+    eval_env = VecMonitor(DummyVecEnv([lambda s=s: gym.make(ENV_ID, scenario=s, **env_kwargs)
+                                       for s in scenarios]))
     eval_env.seed(10_000 + args.seed)  # seeds never used in training
     if normalize is not None:
         gamma = float(hp.get("gamma", 0.99))

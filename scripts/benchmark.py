@@ -1,4 +1,4 @@
-"""Benchmark of the compiled plant. Not a test: prints figures measured in this one run.
+"""The project's benchmark. Not a test: prints figures and ratios measured in this one run.
 
 * ns per sub-step (4 phases + mechanics) at three operating points, speed held at 0.3 m/s so the
   work per sub-step is steady: no excitation, the paper's fixed angles 1°/16° and an advanced
@@ -10,10 +10,16 @@
 * ``EVSRM-v0`` steps per second at the default 5 ms control period, and the env's overhead over
   calling the kernel directly for the same sub-steps;
 * a look-up-table sweep: 12 speeds (50–900 rpm) × 26 θ_on (−15…10°) × 12 i_ref (0.5–6 A) at
-  θ_off = 25° in one compiled batch.
+  θ_off = 25° in one compiled batch;
+* the batched env (one compiled call for N vehicles, :class:`agents.vec_env.EVSRMVecEnv`)
+  against N single envs in SB3's ``DummyVecEnv``, N = 1, 8, 64, 256 (serial, and with
+  ``parallel=True`` over numba's threads);
+* the share of SB3 PPO's and SAC's wall time spent in the env (time inside ``step`` and
+  ``reset`` of the VecEnv over a short training run, one torch thread), with DummyVecEnv and
+  with the batched env.
 
 Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
-``results/bench_plant.md``. Usage: ``python scripts/bench_plant.py [--repeats 5]``.
+``results/benchmark.md``. Usage: ``python scripts/benchmark.py [--repeats 5] [--quick]``.
 """
 
 from __future__ import annotations
@@ -99,6 +105,75 @@ def sweep_time(plant: Plant) -> tuple[int, float]:
     return res.torque.size, time.perf_counter() - t0
 
 
+def vec_rates(n: int, steps: int, repeats: int) -> dict[str, float]:
+    """Env steps per second of N vehicles: DummyVecEnv of single envs, the batched env (serial
+    and parallel); all on the random scenario from the same seed, coasting actions."""
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.vec_env import EVSRMVecEnv
+
+    first = EVSRMVecEnv(1)
+    tables = first.batch.first.plant.tables
+    envs = {"dummy": DummyVecEnv([lambda: gym.make("EVSRM-v0", tables=tables)] * n),
+            "batched": EVSRMVecEnv(n, tables=tables),
+            "batched, parallel": EVSRMVecEnv(n, parallel=True, tables=tables)}
+    action = np.tile(np.array([[0.2, 0.0]], dtype=np.float32), (n, 1))  # −2.5°, 3 A
+    rates = {}
+    for name, venv in envs.items():
+        best = math.inf
+        for _ in range(repeats):
+            venv.seed(0)
+            venv.reset()
+            venv.step(action)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                venv.step(action)
+            best = min(best, time.perf_counter() - t0)
+        rates[name] = steps * n / best
+        venv.close()
+    return rates
+
+
+def env_share(algo: str, batched: bool, timesteps: int) -> tuple[float, float]:
+    """Wall time (s) of a short SB3 training on 8 envs and the share of it inside the env."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
+
+    from agents.vec_env import EVSRMVecEnv
+
+    class Timed(VecEnvWrapper):
+        spent = 0.0
+
+        def reset(self):
+            t0 = time.perf_counter()
+            obs = self.venv.reset()
+            self.spent += time.perf_counter() - t0
+            return obs
+
+        def step_wait(self):
+            t0 = time.perf_counter()
+            out = self.venv.step_wait()
+            self.spent += time.perf_counter() - t0
+            return out
+
+    torch.set_num_threads(1)
+    n = 8 if algo == "ppo" else 1
+    base = (EVSRMVecEnv(n) if batched
+            else DummyVecEnv([lambda: gym.make("EVSRM-v0")] * n))
+    venv = Timed(base)
+    model = (PPO("MlpPolicy", venv, n_steps=256, batch_size=256, seed=0, device="cpu")
+             if algo == "ppo" else
+             SAC("MlpPolicy", venv, learning_starts=200, seed=0, device="cpu"))
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=timesteps)
+    wall = time.perf_counter() - t0
+    return wall, venv.spent / wall
+
+
 def start_time(cache: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True,
@@ -110,6 +185,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats (best is kept)")
     ap.add_argument("--substeps", type=int, default=250_000, help="sub-steps per timing")
+    ap.add_argument("--quick", action="store_true", help="shorter runs (a smoke check)")
     args = ap.parse_args()
     if args.repeats < 1 or args.substeps < 1000:
         ap.error("--repeats must be ≥ 1 and --substeps ≥ 1000")
@@ -136,10 +212,29 @@ def main() -> None:
     points, t_sweep = sweep_time(plant)
     lines += ["", f"Look-up-table sweep: {points} steady-state points in {t_sweep:.1f} s "
               f"(12 speeds × 26 θ_on × 12 i_ref, one compiled batch)."]
-    report = "\n".join([f"Plant benchmark, dt = {dt * 1e6:g} µs, speed held at 0.3 m/s, "
-                        f"best of {args.repeats}; `python scripts/bench_plant.py`.", ""] + lines)
+    lines += ["", "Batched env against N single envs in DummyVecEnv (env steps/s, random "
+              "scenario, −2.5°/3 A):", "",
+              "| N | DummyVecEnv | batched | ratio | batched, parallel | ratio |",
+              "|---|---|---|---|---|---|"]
+    for n in (1, 8, 64, 256):
+        r = vec_rates(n, max(8, 1024 // n if args.quick else 4096 // n), args.repeats)
+        lines.append(f"| {n} | {r['dummy']:.0f} | {r['batched']:.0f} | "
+                     f"{r['batched'] / r['dummy']:.2f}× | {r['batched, parallel']:.0f} | "
+                     f"{r['batched, parallel'] / r['dummy']:.2f}× |")
+    lines += ["", "Share of SB3's training wall time spent in the env (one torch thread; PPO on "
+              "8 envs, SAC on 1):", "", "| algorithm | env | steps | wall (s) | in the env |",
+              "|---|---|---|---|---|"]
+    for algo, steps in (("ppo", 4096 if args.quick else 16384),
+                        ("sac", 1000 if args.quick else 3000)):
+        for batched in (False, True):
+            wall, share = env_share(algo, batched, steps)
+            lines.append(f"| {algo.upper()} | {'batched' if batched else 'DummyVecEnv'} | "
+                         f"{steps} | {wall:.1f} | {100 * share:.0f} % |")
+    report = "\n".join([f"Benchmark, dt = {dt * 1e6:g} µs, plant cases with the speed held at "
+                        f"0.3 m/s, best of {args.repeats}; `python scripts/benchmark.py"
+                        f"{' --quick' if args.quick else ''}`.", ""] + lines)
     print(report)
-    out = ROOT / "results" / "bench_plant.md"
+    out = ROOT / "results" / "benchmark.md"
     out.parent.mkdir(exist_ok=True)
     out.write_text(report + "\n", encoding="utf-8")
 
