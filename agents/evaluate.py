@@ -61,12 +61,13 @@ def make_env(policy: str | type | None = None, scenario: str = "paper_cycle",
 
 
 class SB3Policy:
-    """A saved SB3 model with the ``VecNormalize`` statistics saved beside it (if any), as a
-    policy on raw observations. ``algo`` is the SB3 class name; by default the model file tells
-    PPO, SAC and TD3 apart."""
+    """A saved SB3 model with the ``VecNormalize`` statistics (``vecnormalize.pkl``) and env
+    arguments (``env_kwargs.json``) saved beside it (if any), as a policy on raw observations.
+    ``algo`` is the SB3 class name; by default the model file tells PPO, SAC and TD3 apart."""
 
     def __init__(self, path: str | os.PathLike, algo: str | None = None,
                  vecnormalize: str | os.PathLike | None = None):
+        import json
         import pickle
         import zipfile
 
@@ -76,8 +77,6 @@ class SB3Policy:
         if not path.is_file():
             raise ValueError(f"no model file at {path}")
         if algo is None:  # each algorithm saves an attribute of its own
-            import json
-
             with zipfile.ZipFile(path) as z:
                 data = json.loads(z.read("data"))
             algo = next((name for key, name in (("clip_range", "PPO"), ("target_entropy", "SAC"),
@@ -87,6 +86,10 @@ class SB3Policy:
                 raise ValueError(f"{path}: cannot tell the SB3 algorithm (PPO, SAC or TD3); "
                                  f"pass algo=")
         self.model = getattr(sb3, algo).load(path, device="cpu")
+        kwargs_file = path.with_name("env_kwargs.json")
+        self.env_kwargs = (json.loads(kwargs_file.read_text()) if kwargs_file.is_file() else {})
+        """The env arguments the model was trained with (``env_kwargs.json`` beside it), less
+        the training scenario's: the harness makes its env with them."""
         stats = Path(vecnormalize) if vecnormalize else path.with_name("vecnormalize.pkl")
         self.normalizer = None
         if stats.is_file():
@@ -178,10 +181,13 @@ def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),
     records."""
     if not seeds:
         raise ValueError("seeds must name at least one seed")
-    baseline = policy if isinstance(policy, str) and policy in BASELINES else None
-    env = make_env(baseline, scenario, **(env_kwargs or {}))
-    try:
+    if isinstance(policy, str) and policy in BASELINES:
+        env = make_env(policy, scenario, **(env_kwargs or {}))
         pol = make_policy(policy, env)
+    else:  # a model brings the env arguments it was trained with
+        pol = make_policy(policy, None)
+        env = make_env(None, scenario, **{**getattr(pol, "env_kwargs", {}), **(env_kwargs or {})})
+    try:
         records = [run_episode(env, pol, seed=int(s)) for s in seeds]
     finally:
         env.close()

@@ -11,8 +11,9 @@ call (the batched env, 1.1–1.6× faster than DummyVecEnv; ``--no-batched`` for
 scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
 ``runs/EVSRM-v0__<algo>__<seed>/``:
 
-* ``best/best_model.zip`` and ``best/vecnormalize.pkl``: the best on the held-out scenarios;
-* ``final/model.zip`` and ``final/vecnormalize.pkl``;
+* ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it: the
+  best on the held-out scenarios;
+* ``final/model.zip``, with the same two files;
 * ``checkpoints/`` (with their normalisation statistics), ``eval/evaluations.npz``;
 * ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
 * ``args.json``: the arguments and hyperparameters of the run.
@@ -155,12 +156,18 @@ def train(args: Args) -> Path:
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=args.seed, device="cpu", verbose=0,
                 tensorboard_log=str(run / "tb"), **kwargs)
 
+    def save_beside(folder: Path) -> None:
+        """What a model needs beside it: normalisation statistics and env arguments."""
+        folder.mkdir(parents=True, exist_ok=True)
+        if isinstance(venv, VecNormalize):
+            venv.save(str(folder / "vecnormalize.pkl"))
+        (folder / "env_kwargs.json").write_text(json.dumps(env_kwargs, indent=2))
+
     class SaveNormalizer(BaseCallback):
-        """Saves the best model's normalisation statistics beside it."""
+        """Saves the best model's normalisation statistics and env arguments beside it."""
 
         def _on_step(self) -> bool:
-            if isinstance(venv, VecNormalize):
-                venv.save(str(run / "best" / "vecnormalize.pkl"))
+            save_beside(run / "best")
             return True
 
     class StopAfter(BaseCallback):
@@ -186,10 +193,8 @@ def train(args: Args) -> Path:
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=args.progress_bar,
                 tb_log_name="tb")
     elapsed = time.perf_counter() - t0
-    (run / "final").mkdir(exist_ok=True)
+    save_beside(run / "final")
     model.save(run / "final" / "model.zip")
-    if isinstance(venv, VecNormalize):
-        venv.save(str(run / "final" / "vecnormalize.pkl"))
     done = model.num_timesteps
     (run / "final" / "timing.json").write_text(json.dumps({"timesteps": done,
                                                            "seconds": round(elapsed, 1)}))

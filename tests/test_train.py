@@ -42,6 +42,7 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
     for model in (run / "final" / "model.zip", run / "best" / "best_model.zip"):
         policy = SB3Policy(model)
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
+        assert policy.env_kwargs == {"episode_s": 2.0}
     # the reloaded final model acts as the trained one did, through the harness
     metrics, records = evaluate(str(run / "final" / "model.zip"),
                                 from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
