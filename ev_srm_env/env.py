@@ -104,8 +104,9 @@ class EVSRMEnv(gym.Env):
     At rest, no flux, the rotor angle uniform over one rotor pole pitch from ``np_random``. With
     the ``random`` scenario (the default, for training) each reset also draws a new speed profile
     (:func:`~ev_srm_env.reference.random_scenario`), and with ``randomize`` the switches
-    ``grade`` and ``load`` (random grade and extra-load events), ``mass`` (×0.8–1.2) and ``wind``
-    (head-wind ±3 m/s), all from ``np_random``.
+    ``grade`` and ``load`` (random grade and extra-load events), ``shift`` (angle-shift events
+    of 5–35°, a position-sensor offset as in ``paper_braking``), ``mass`` (×0.8–1.2) and
+    ``wind`` (head-wind ±3 m/s), all from ``np_random``.
 
     ## Episode End
 

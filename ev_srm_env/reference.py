@@ -219,7 +219,7 @@ def nedc(v_top: float = 0.6, speed_scale: float | None = None,
     return _regulation("nedc", points, v_top, speed_scale, time_scale)
 
 
-RANDOMIZE = ("grade", "load", "wind", "mass")
+RANDOMIZE = ("grade", "load", "wind", "mass", "shift")
 
 
 def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: float = 0.6,
@@ -233,9 +233,11 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
     - a stop (20 % of segments).
     New speeds are uniform in [0.05, ``v_top``] m/s.
 
-    ``randomize`` may name ``grade`` (piecewise constant, |φ| ≤ 0.03 rad, changing every 2–6 s)
-    and ``load`` (extra-load events of 10–60 N lasting 0.5–3 s). ``wind`` and ``mass`` are
-    vehicle parameters, which the env draws.
+    ``randomize`` may name ``grade`` (piecewise constant, |φ| ≤ 0.03 rad, changing every 2–6 s),
+    ``load`` (extra-load events of 10–60 N lasting 0.5–3 s) and ``shift`` (angle-shift events
+    of 5–35° lasting 0.5–3 s, like ``paper_braking``'s: a position-sensor offset). ``wind`` and
+    ``mass`` are vehicle parameters, which the env draws. Each switch draws after the ones
+    before it in this list, so enabling ``shift`` leaves the rest of a seed's profile as it was.
     """
     unknown = set(randomize) - set(RANDOMIZE)
     if unknown:
@@ -275,7 +277,15 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
         while t < duration:
             grade.append((t, float(rng.uniform(-0.03, 0.03))))
             t += float(rng.uniform(2.0, 6.0))
-    return make_scenario("random", float(duration), times, speeds, load=load, grade=grade)
+    offset = [(0.0, 0.0)]
+    if "shift" in randomize:
+        t = float(rng.uniform(1.0, 5.0))
+        while t < duration:
+            length = float(rng.uniform(0.5, 3.0))
+            offset += [(t, float(rng.uniform(5.0, 35.0)) * DEG), (t + length, 0.0)]
+            t += length + float(rng.uniform(2.0, 6.0))
+    return make_scenario("random", float(duration), times, speeds, load=load, grade=grade,
+                         offset=offset)
 
 
 SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking, "ece15": ece15,

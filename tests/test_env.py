@@ -294,6 +294,14 @@ def test_random_scenario_is_seeded_and_stays_within_the_vehicle_limits():
     assert a.load_f.max() >= 10.0 and np.any(a.grade != 0.0)
     with pytest.raises(ValueError, match="randomize"):
         R.random_scenario(np.random.default_rng(0), randomize=("gravity",))
+    # angle-shift events: 5–35°, the rest of the seed's profile unchanged
+    shifted = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load", "shift"))
+    assert all(np.array_equal(x, y) for x, y in
+               zip((a.speed_t, a.speed_v, a.load_f, a.grade), (shifted.speed_t, shifted.speed_v,
+                                                             shifted.load_f, shifted.grade),
+                   strict=True))
+    events = np.degrees(shifted.offset[shifted.offset != 0])
+    assert events.size and np.all((events >= 5) & (events <= 35)) and not np.any(a.offset)
 
 
 def test_random_env_draws_its_profile_and_vehicle_from_np_random(params, tables):
