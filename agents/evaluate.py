@@ -29,6 +29,9 @@ from .baselines import FixedAnglePolicy, LookupTablePolicy
 
 BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
 """The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""
+SHIPPED_AGENT = Path(__file__).parent / "trained" / "EVSRM-v0" / "model.zip"
+"""The trained agent shipped with the project (``"agent"`` in :func:`make_policy`); its
+``training.json`` says how it was trained."""
 RECORD_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
                  "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
                  "offset_deg", "omega_m")
@@ -105,10 +108,12 @@ class SB3Policy:
 
 
 def make_policy(spec, env: gym.Env):
-    """A policy for ``env`` from a baseline name, a model file (``.zip``), an object with
-    ``predict`` or a callable."""
+    """A policy for ``env`` from a baseline name, ``"agent"`` (the shipped trained agent), a
+    model file (``.zip``), an object with ``predict`` or a callable."""
     if isinstance(spec, str) and spec in BASELINES:
         return BASELINES[spec](env)
+    if isinstance(spec, str) and spec == "agent":
+        return SB3Policy(SHIPPED_AGENT)
     if isinstance(spec, (str, os.PathLike)):
         return SB3Policy(spec)
     if hasattr(spec, "predict") or callable(spec):

@@ -10,6 +10,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .kernels import layout as L
+from .kernels.control import control_step, observe, to_physical
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
@@ -17,7 +19,9 @@ from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
 
 DEG = math.pi / 180
 STATE_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
-                "i_rms", "grade", "f_load")
+                "i_rms", "grade", "f_load")  # the order of kernels.control.observe
+FAULTS = {L.FAULT_NONE: None, L.FAULT_OVERSPEED: "overspeed",
+          L.FAULT_BACKWARDS: "runaway_backwards"}
 ACTION_MODES = {"on_current": ("theta_on", "i_ref"),
                 "on_off_current": ("theta_on", "theta_off", "i_ref")}
 HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
@@ -229,10 +233,34 @@ class EVSRMEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), np.float32)
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(self.obs_fields),),
                                             np.float32)
-        self._prev_action = [0.0] * self.n_act
-        self._last = None
+        # what changes every step, in the compiled control step's layouts
+        self._k = self._pack_control()
+        self._ep = np.zeros(L.N_EPISODE)
+        self._prev = np.zeros(self.n_act)
+        self._y = np.zeros(L.N_OUT)  # the plant's outputs of the last step (zero after reset)
+        self._phys = np.zeros(L.N_PHYSICAL)
+        self._obs = np.zeros(len(self.obs_fields), dtype=np.float32)
         self._steps = -1  # no episode yet: reset() first
-        self._distance = 0.0
+        self._stepped = False
+
+    def _pack_control(self) -> np.ndarray:
+        """The control constants of :mod:`ev_srm_env.kernels.control` (layout ``K_*``)."""
+        k = np.zeros(L.N_CONTROL)
+        k[L.K_ON_LO], k[L.K_ON_HI] = self.theta_on_range
+        k[L.K_OFF] = self.theta_off
+        k[L.K_OFF_LO], k[L.K_OFF_HI] = self.theta_off_range
+        k[L.K_N_ACT] = self.n_act
+        k[L.K_BRAKING] = 1.0 if self.braking else 0.0
+        k[L.K_I_MAX] = self.i_max
+        k[L.K_PERIOD_DEG] = math.degrees(self.plant.params.motor.period)
+        k[L.K_V_SCALE] = self.v_scale
+        k[L.K_OMEGA_SCALE] = self.omega_scale
+        k[L.K_T_SCALE] = self.t_scale
+        k[L.K_W_I_RMS] = self.weights["i_rms"]
+        k[L.K_W_RIPPLE] = self.weights["ripple"]
+        k[L.K_W_CHANGE] = self.weights["action_change"]
+        k[L.K_OBS_LIMIT] = OBS_LIMIT
+        return k
 
     def _set_limits(self) -> None:
         """Limits and the episode's schedule: the reference, its previews and the disturbances
@@ -247,20 +275,11 @@ class EVSRMEnv(gym.Env):
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> PhysicalAction:
-        """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]."""
-        return self._physical(self._check_action(action))
-
-    def _physical(self, a: list[float]) -> PhysicalAction:
-        lo, hi = self.theta_on_range
-        theta_on = lo + 0.5 * (a[0] + 1.0) * (hi - lo)
-        if self.n_act == 3:
-            off_lo, off_hi = self.theta_off_range
-            theta_off = off_lo + 0.5 * (a[1] + 1.0) * (off_hi - off_lo)
-        else:
-            theta_off = self.theta_off
-        u = a[-1]
-        i_ref = u * self.i_max if self.braking else 0.5 * (u + 1.0) * self.i_max
-        return PhysicalAction(float(theta_on), float(theta_off), float(i_ref))
+        """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]
+        (the control step's own map, :func:`ev_srm_env.kernels.control.to_physical`)."""
+        phys = np.zeros(L.N_PHYSICAL)
+        to_physical(self._k, np.clip(self._check_action(action), -1.0, 1.0), phys)
+        return PhysicalAction(*phys.tolist())
 
     def physical_to_action(self, theta_on_deg: float, i_ref: float,
                            theta_off_deg: float | None = None) -> np.ndarray:
@@ -280,16 +299,15 @@ class EVSRMEnv(gym.Env):
         a.append(i_ref / self.i_max if self.braking else 2 * i_ref / self.i_max - 1)
         return np.clip(np.array(a), -1, 1).astype(np.float32)
 
-    def _check_action(self, action) -> list[float]:
-        """The action as a list of floats clipped to [−1, 1] (plain Python: numpy costs
-        microseconds on two or three numbers, on every step)."""
+    def _check_action(self, action) -> np.ndarray:
+        """The action as a float64 array, checked for shape and finiteness (the control step
+        clips it to [−1, 1])."""
         a = np.asarray(action, dtype=float)
         if a.shape != (self.n_act,):
             raise ValueError(f"action must have shape ({self.n_act},), got {a.shape}")
-        values = a.tolist()
-        if not all(math.isfinite(x) for x in values):
-            raise ValueError(f"action must be finite, got {values}")
-        return [min(max(x, -1.0), 1.0) for x in values]
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return a
 
     # --- Gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -307,10 +325,11 @@ class EVSRMEnv(gym.Env):
                 self.plant.set_params(self.base_params._replace(vehicle=veh))
         theta0 = float(rng.uniform(0.0, self.plant.params.motor.period))
         self.plant.reset(v=0.0, theta=theta0)
-        self._prev_action = [0.0] * self.n_act
-        self._last = None
+        self._prev[:] = 0.0
+        self._y[:] = 0.0
+        self._ep[:] = (0.0, self.max_steps, self.v_fault, 0.0)
         self._steps = 0
-        self._distance = 0.0
+        self._stepped = False
         self._history, self._trace = [], None
         return self._observation(), self._info(None, self._schedule[0].tolist()[4:])
 
@@ -318,39 +337,33 @@ class EVSRMEnv(gym.Env):
         if self._steps < 0:
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
-        theta_on, theta_off, i_ref = phys = self._physical(a)
-        if i_ref >= 0.0:
-            window = (theta_on, theta_off)
-        else:  # regenerative braking: the window mirrored into the falling-inductance half
-            period = math.degrees(self.plant.params.motor.period)
-            window = (period - theta_off, period - theta_on)
-        # in force during this step: the schedule at its start time
-        _, _, _, _, f_load, offset, grade = self._schedule[self._steps].tolist()
-        res, trace = self.plant.step(window[0] * DEG, window[1] * DEG, abs(i_ref), self.n_sub,
-                                     f_load=f_load, grade=grade, offset=offset,
-                                     trace_every=10 if self.render_mode else 0)
+        applied = self._schedule[self._steps].tolist()[4:]  # in force during this step
+        plant = self.plant
+        trace = (np.zeros((-(-self.n_sub // 10), L.trace_width(plant.phases))) if self.render_mode
+                 else plant._no_trace)
+        reward, fault, rows, finite = control_step(
+            plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
+            plant.grid, plant.dt, self.n_sub, self._y, trace, 10 if self.render_mode else 1,
+            self._schedule, self._ep, self._prev, self._k, a, self._phys, self._obs)
+        if not finite:
+            raise FloatingPointError(f"the plant state became non-finite: {plant.state.tolist()}")
         self._steps += 1
-        self._distance += res.distance
-        self._last = (res, phys)
-        action_change = sum((x - y) ** 2 for x, y in zip(a, self._prev_action, strict=True)) / 4.0
-        self._prev_action = a
-        obs = self._observation()
-        v, v_ref = self.plant.v, float(self._schedule[self._row, 0])
-        w = self.weights
-        reward = (-abs(v_ref - v) / self.v_scale - w["i_rms"] * (res.i_rms / self.i_max) ** 2
-                  - w["ripple"] * (res.t_e_max - res.t_e_min) / self.t_scale
-                  - w["action_change"] * action_change)
-        fault = "overspeed" if v > self.v_fault else "runaway_backwards" if v < -0.2 else None
-        info = self._info(fault, (f_load, offset, grade))
-        self._history.append((self._time, v, v_ref, theta_on, theta_off, i_ref, res.t_e_mean,
-                              res.t_e_max - res.t_e_min, res.i_rms, res.i_peak, res.e_dc,
-                              res.e_cu, self._distance, f_load, offset / DEG, grade))
+        self._stepped = True
+        fault = FAULTS[fault]
+        info = self._info(fault, applied)
+        y = self._y
+        theta_on, theta_off, i_ref = self._phys.tolist()
+        f_load, offset, grade = applied
+        self._history.append((self._time, info["v"], info["v_ref"], theta_on, theta_off, i_ref,
+                              y[L.Y_T_MEAN], info["t_e_ripple"], y[L.Y_I_RMS], y[L.Y_I_PEAK],
+                              y[L.Y_E_DC], y[L.Y_E_CU], info["distance"], f_load, offset / DEG,
+                              grade))
         if self.render_mode:
-            self._trace = trace
+            self._trace = trace[:rows]
             if self.render_mode == "human":
                 self.render()
         truncated = self._steps >= self.max_steps and fault is None
-        return obs, float(reward), fault is not None, bool(truncated), info
+        return self._obs.copy(), float(reward), fault is not None, bool(truncated), info
 
     @property
     def _time(self) -> float:
@@ -365,17 +378,9 @@ class EVSRMEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         """A fresh float32 array (Gymnasium's checker rejects a reused buffer)."""
-        v = self.plant.v
-        v_ref, p1, p2, p3, f_load, _, grade = self._schedule[self._row].tolist()
-        res = self._last[0] if self._last else None
-        vs = self.v_scale
-        raw = (v / vs, v_ref / vs, (v_ref - v) / vs, p1 / vs, p2 / vs, p3 / vs,
-               self.plant.omega_m / self.omega_scale,
-               (res.t_e_mean if res else 0.0) / self.t_scale,
-               (res.i_rms if res else 0.0) / self.i_max,
-               grade / 0.1, f_load / 100.0, *self._prev_action)
-        lim = OBS_LIMIT
-        return np.array([min(max(x, -lim), lim) for x in raw], dtype=np.float32)
+        observe(self.plant.state, self._y, self._schedule, self._ep, self._prev, self._k,
+                self._obs)
+        return self._obs.copy()
 
     def _info(self, fault: str | None, applied) -> dict[str, Any]:
         """Physical quantities now, the fault if any, and the disturbances ``applied`` (extra
@@ -383,15 +388,17 @@ class EVSRMEnv(gym.Env):
         f_load, offset, grade = applied
         info: dict[str, Any] = {"time": self._time, "v": self.plant.v,
                                 "v_ref": float(self._schedule[self._row, 0]),
-                                "omega_m": self.plant.omega_m, "distance": self._distance,
+                                "omega_m": self.plant.omega_m,
+                                "distance": float(self._ep[L.E_DISTANCE]),
                                 "fault": fault, "f_load": f_load, "offset_deg": offset / DEG,
                                 "grade": grade}
-        if self._last:
-            res, (theta_on, theta_off, i_ref) = self._last
+        if self._stepped:
+            theta_on, theta_off, i_ref = self._phys.tolist()
+            y = self._y.tolist()
             info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref,
-                        t_e_mean=res.t_e_mean, t_e_ripple=res.t_e_max - res.t_e_min,
-                        i_rms=res.i_rms, i_peak=res.i_peak, e_dc=res.e_dc, e_cu=res.e_cu,
-                        distance_step=res.distance)
+                        t_e_mean=y[L.Y_T_MEAN], t_e_ripple=y[L.Y_T_MAX] - y[L.Y_T_MIN],
+                        i_rms=y[L.Y_I_RMS], i_peak=y[L.Y_I_PEAK], e_dc=y[L.Y_E_DC],
+                        e_cu=y[L.Y_E_CU], distance_step=y[L.Y_DIST])
         return info
 
     # --- rendering ---------------------------------------------------------------------------

@@ -11,6 +11,7 @@ or an SB3 model file (its ``vecnormalize.pkl`` beside it is applied). Writes ``m
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -25,6 +26,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", nargs="+", default=["paper_cycle"],
                     help=f"scenarios: random or one of {sorted(SCENARIOS)}")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="env seeds")
+    ap.add_argument("--env-kwargs", default="{}",
+                    help="JSON of EVSRM-v0 arguments for every policy, e.g. "
+                         "'{\"randomize\": [\"grade\", \"load\"]}' with --scenario random")
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluate",
                     help="output folder")
     args = ap.parse_args(argv)
@@ -38,8 +42,9 @@ def main(argv=None) -> int:
     for scenario in args.scenario:
         fig, ax = plt.subplots(figsize=(8, 3.5))
         for spec in args.policy:
-            name = Path(spec).stem if spec.endswith(".zip") else spec
-            metrics, records = evaluate(spec, scenario, seeds=args.seeds)
+            name = Path(spec).parent.name if spec.endswith(".zip") else spec
+            metrics, records = evaluate(spec, scenario, seeds=args.seeds,
+                                        env_kwargs=json.loads(args.env_kwargs))
             rows.append((name, scenario, metrics))
             ax.plot(records[0]["time"], records[0]["v"], label=name)
         ax.plot(records[0]["time"], records[0]["v_ref"], "k--", lw=1, label="reference")

@@ -103,6 +103,50 @@ Y_OMEGA_MEAN = 13
 Y_OVERFLOW = 14
 N_OUT = 15
 
+# Control constants of an env (see ev_srm_env.env.EVSRMEnv._pack_control), fixed per env
+K_ON_LO = 0       # θ_on at action −1 (deg)
+K_ON_HI = 1       # θ_on at action +1 (deg)
+K_OFF = 2         # θ_off in the two-action mode (deg)
+K_OFF_LO = 3      # θ_off at action −1 in the three-action mode (deg)
+K_OFF_HI = 4      # θ_off at action +1 (deg)
+K_N_ACT = 5       # actions: 2 or 3
+K_BRAKING = 6     # 1: i_ref from −i_max to i_max (negative brakes); 0: from 0 to i_max
+K_I_MAX = 7       # converter current limit (A)
+K_PERIOD_DEG = 8  # electrical period (deg)
+K_V_SCALE = 9     # observation and reward scale of speed (m/s)
+K_OMEGA_SCALE = 10  # observation scale of the motor speed (rad/s)
+K_T_SCALE = 11    # observation and reward scale of torque (N·m)
+K_W_I_RMS = 12    # reward weight of (i_rms/i_max)²
+K_W_RIPPLE = 13   # reward weight of ripple/T_scale
+K_W_CHANGE = 14   # reward weight of ‖a − a_prev‖²/4
+K_OBS_LIMIT = 15  # observation clip (normalised units)
+N_CONTROL = 16
+
+# Episode variables of one vehicle
+E_STEP = 0        # control steps taken
+E_MAX_STEPS = 1   # steps of the scenario
+E_V_FAULT = 2     # over-speed threshold (m/s)
+E_DISTANCE = 3    # distance this episode (m)
+N_EPISODE = 4
+
+# Schedule columns (one row per control step): reference, three previews, disturbances
+S_V_REF = 0
+S_PREVIEW = 1     # S_PREVIEW + 0, 1, 2
+S_F_LOAD = 4
+S_OFFSET = 5
+S_GRADE = 6
+N_SCHEDULE = 7
+
+# Physical action written by a control step
+A_THETA_ON = 0    # deg
+A_THETA_OFF = 1   # deg
+A_I_REF = 2       # A, negative = braking
+N_PHYSICAL = 3
+
+FAULT_NONE = 0
+FAULT_OVERSPEED = 1
+FAULT_BACKWARDS = 2
+
 TR_TIME = 0
 TR_THETA = 1
 TR_OMEGA = 2

@@ -1,0 +1,77 @@
+"""The shipped trained agent beside the paper's two controllers (part of ``scripts/demo.sh``).
+
+    python scripts/compare_agent.py
+
+Runs the normal (``fixed``) and proposed (``lut``) controllers and the shipped agent
+(``agents/trained/EVSRM-v0``) through one harness on ``paper_cycle``, ``paper_braking`` and
+the scaled ECE-15 for seeds 0–2, and on random profiles with the training's domain randomisation
+from seeds 1000–1009, which training never used. Writes ``results/agent_metrics.md`` / ``.csv``
+and ``results/agent.png``, and prints the goal check: at least 30 % lower speed RMSE than the
+look-up-table controller at no more copper loss, scenario by scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from agents.evaluate import SHIPPED_AGENT, evaluate, write_table
+
+ROOT = Path(__file__).resolve().parents[1]
+POLICIES = {"fixed": "normal controller", "lut": "proposed controller (LUT)",
+            "agent": "trained agent"}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "results", help="output folder")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
+                    help="seeds of the paper scenarios and ECE-15")
+    ap.add_argument("--random-seeds", type=int, nargs="+", default=list(range(1000, 1010)),
+                    help="seeds of the random profiles (never used in training)")
+    args = ap.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    training = json.loads((SHIPPED_AGENT.parent / "training.json").read_text())
+    randomize = training["randomize"]
+    jobs = [(sc, args.seeds, {}) for sc in ("paper_cycle", "paper_braking", "ece15")]
+    jobs.append(("random", args.random_seeds, {"randomize": randomize}))
+    t0 = time.perf_counter()
+    rows, results = [], {}
+    fig, ax = plt.subplots(3, 1, figsize=(9, 9))
+    for n, (scenario, seeds, kwargs) in enumerate(jobs):
+        for pol, label in POLICIES.items():
+            metrics, records = evaluate(pol, scenario, seeds=seeds, env_kwargs=kwargs)
+            results[pol, scenario] = metrics
+            rows.append((label, scenario, metrics))
+            if n < 3:
+                ax[n].plot(records[0]["time"], records[0]["v"], lw=1, label=label)
+        if n < 3:
+            ax[n].plot(records[0]["time"], records[0]["v_ref"], "k--", lw=1, label="reference")
+            ax[n].set(title=f"{scenario}, seed {seeds[0]}", xlabel="time (s)",
+                      ylabel="speed (m/s)")
+            ax[n].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(args.out / "agent.png", dpi=80)
+    plt.close(fig)
+    print(write_table(rows, args.out / "agent_metrics.md", args.out / "agent_metrics.csv"))
+    print(f"agent: {training['algo']} for {training['timesteps']} steps in "
+          f"{training['minutes']:.0f} min ({training['command']})")
+    for scenario, _, _ in jobs:
+        a, b = results["agent", scenario], results["lut", scenario]
+        cut = 1 - a["rmse"] / b["rmse"]
+        verdict = "meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] else "misses"
+        print(f"{scenario}: RMSE {a['rmse']:.4f} vs {b['rmse']:.4f} m/s ({100 * cut:+.0f} % "
+              f"lower), copper loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J: {verdict} the goal")
+    print(f"in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
