@@ -103,6 +103,11 @@ class EVSRMEnv(gym.Env):
     ``action_change``; all 0 by default). With the default weights r ∈ [−(v_max + margin)/v_scale,
     0]: about −2 at worst, 0 for perfect tracking. It is returned as a Python float.
 
+    A fault (see *Episode End*) ends the episode, and since every reward is ≤ 0 an agent could
+    otherwise learn to end a bad episode early (SAC did, by driving backwards). The fault step
+    therefore also receives −(2 + w_i + w_r + w_a) for each step left in the episode, at most
+    200: at least the discounted worst case of carrying on, for any discount γ ≤ 0.995.
+
     ## Starting State
 
     At rest, no flux, the rotor angle uniform over one rotor pole pitch from ``np_random``. With
@@ -132,7 +137,8 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version (before its first release, the fault penalty of *Rewards* was
+      added).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

@@ -145,10 +145,14 @@ def test_overspeed_terminates_with_the_reason(params, tables):
     env = EVSRMEnv(scenario=slow, control_dt=5e-3, params=params, tables=tables)
     env.reset(seed=0)
     for _ in range(400):
-        _, _, terminated, truncated, info = env.step(env.physical_to_action(-5.0, 6.0))
+        _, reward, terminated, truncated, info = env.step(env.physical_to_action(-5.0, 6.0))
         if terminated:
             break
     assert terminated and info["fault"] == "overspeed" and not truncated
+    # the fault step pays the worst step reward (2) for each step left, at most 200
+    tracking = -abs(info["v_ref"] - info["v"]) / env.v_scale
+    left = min(env.max_steps - env._steps, 200)
+    assert reward == pytest.approx(tracking - 2.0 * left)
 
 
 def test_info_carries_the_physical_quantities(env):

@@ -33,6 +33,7 @@ from .layout import (
     FAULT_BACKWARDS,
     FAULT_NONE,
     FAULT_OVERSPEED,
+    FAULT_PENALTY_STEPS,
     K_BRAKING,
     K_I_MAX,
     K_N_ACT,
@@ -160,6 +161,12 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
         fault = FAULT_OVERSPEED
     elif v < -0.2:
         fault = FAULT_BACKWARDS
+    if fault != FAULT_NONE:
+        # the worst step reward for each step left (at most FAULT_PENALTY_STEPS): ending an
+        # episode by a fault must never pay, when every step's reward is ≤ 0
+        worst = 2.0 + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
+        left = min(ep[E_MAX_STEPS] - ep[E_STEP], FAULT_PENALTY_STEPS)
+        reward -= worst * max(left, 1.0)
     return reward, fault, rows, finite
 
 

@@ -146,6 +146,7 @@ N_PHYSICAL = 3
 FAULT_NONE = 0
 FAULT_OVERSPEED = 1
 FAULT_BACKWARDS = 2
+FAULT_PENALTY_STEPS = 200  # a fault costs the worst step reward this many times (or the steps left)
 
 TR_TIME = 0
 TR_THETA = 1
