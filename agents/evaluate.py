@@ -209,7 +209,7 @@ def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),
 
 def _cell(key: str, value) -> str:
     if key == "t98":
-        return " / ".join(f"{lv:g}: {'never' if math.isinf(t) else f'{t:.3f}'}"
+        return " / ".join(f"{lv:.3g}: {'never' if math.isinf(t) else f'{t:.3f}'}"
                           for lv, t in value) or "–"
     if isinstance(value, float):
         return "–" if math.isnan(value) else f"{value:.4g}"

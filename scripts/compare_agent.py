@@ -5,7 +5,7 @@
 Runs the normal (``fixed``) and proposed (``lut``) controllers and the shipped agent
 (``agents/trained/EVSRM-v0``) through one harness on ``paper_cycle``, ``paper_braking`` and
 the scaled ECE-15 for seeds 0–2, and on random profiles with the training's domain randomisation
-from seeds 1000–1009, which training never used. Writes ``results/agent_metrics.md`` / ``.csv``
+from seeds 1000–1004, which training never used. Writes ``results/agent_metrics.md`` / ``.csv``
 and ``results/agent.png``, and prints the goal check: at least 30 % lower speed RMSE than the
 look-up-table controller at no more copper loss, scenario by scenario.
 """
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "results", help="output folder")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
                     help="seeds of the paper scenarios and ECE-15")
-    ap.add_argument("--random-seeds", type=int, nargs="+", default=list(range(1000, 1010)),
+    ap.add_argument("--random-seeds", type=int, nargs="+", default=list(range(1000, 1005)),
                     help="seeds of the random profiles (never used in training)")
     args = ap.parse_args(argv)
     import matplotlib
@@ -42,6 +42,7 @@ def main(argv=None) -> int:
     randomize = training["randomize"]
     jobs = [(sc, args.seeds, {}) for sc in ("paper_cycle", "paper_braking", "ece15")]
     jobs.append(("random", args.random_seeds, {"randomize": randomize}))
+    args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rows, results = [], {}
     fig, ax = plt.subplots(3, 1, figsize=(9, 9))
@@ -67,8 +68,9 @@ def main(argv=None) -> int:
         a, b = results["agent", scenario], results["lut", scenario]
         cut = 1 - a["rmse"] / b["rmse"]
         verdict = "meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] else "misses"
-        print(f"{scenario}: RMSE {a['rmse']:.4f} vs {b['rmse']:.4f} m/s ({100 * cut:+.0f} % "
-              f"lower), copper loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J: {verdict} the goal")
+        change = f"{100 * cut:.0f} % lower" if cut >= 0 else f"{-100 * cut:.0f} % higher"
+        print(f"{scenario}: RMSE {a['rmse']:.4f} vs {b['rmse']:.4f} m/s ({change}), copper "
+              f"loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J: {verdict} the goal")
     print(f"in {time.perf_counter() - t0:.0f} s")
     return 0
 

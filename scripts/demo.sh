@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up .venv if needed, then run the main job: the paper's two controllers on its two
-# experiments (figures, metrics and the seven claims under results/), then the open-loop
-# acceleration of both angle sets.
+# experiments (figures, metrics and the seven claims under results/), the shipped trained agent
+# beside them, and the open-loop acceleration of both angle sets.
 source "$(dirname "${BASH_SOURCE[0]}")/_setup.sh"
 python scripts/reproduce_paper.py "$@"
+python scripts/compare_agent.py
 python scripts/open_loop.py

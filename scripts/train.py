@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -80,6 +81,21 @@ def parse_args(argv=None) -> Args:
     if args.algo not in ALGOS:
         raise SystemExit(f"--algo must be one of {ALGOS}, got {args.algo!r}")
     return args
+
+
+def command_line(args: Args) -> str:
+    """The ``train.py`` command that gives ``args`` (defaults left out)."""
+    parts = ["python scripts/train.py"]
+    for f in dataclasses.fields(Args):
+        value = getattr(args, f.name)
+        if value == f.default:
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        if isinstance(value, bool):
+            parts.append(flag if value else "--no-" + flag[2:])
+        else:
+            parts.append(f"{flag} {shlex.quote(str(value))}")
+    return " ".join(parts)
 
 
 def load_hyperparams(path: Path) -> dict:
@@ -188,7 +204,8 @@ def train(args: Args) -> Path:
     ]
     (run / "args.json").write_text(json.dumps(
         {"args": dataclasses.asdict(args), "hyperparams": hp, "conf_file": str(conf_file),
-         "timesteps": timesteps, "n_envs": n_envs}, indent=2, default=str))
+         "timesteps": timesteps, "n_envs": n_envs, "command": command_line(args)},
+        indent=2, default=str))
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=args.progress_bar,
                 tb_log_name="tb")

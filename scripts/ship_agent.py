@@ -1,0 +1,59 @@
+"""Ship a trained run's best model as the project's agent (``agents/trained/EVSRM-v0``).
+
+    python scripts/ship_agent.py runs/EVSRM-v0__ppo__0
+
+Copies ``best/best_model.zip`` with its ``vecnormalize.pkl`` and ``env_kwargs.json``, and writes
+``training.json``: the algorithm, the steps and wall time of the training, the step of the best
+evaluation, the domain randomisation and the command that trained it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run", type=Path, help="a run folder of scripts/train.py")
+    ap.add_argument("--out", type=Path, default=ROOT / "agents" / "trained" / "EVSRM-v0")
+    args = ap.parse_args(argv)
+    saved = json.loads((args.run / "args.json").read_text())
+    timing = json.loads((args.run / "final" / "timing.json").read_text())
+    evals = np.load(args.run / "eval" / "evaluations.npz")
+    best = int(np.argmax(evals["results"].mean(axis=1)))
+    if "command" in saved:
+        command = saved["command"]
+    else:  # runs made before train.py recorded its command
+        spec = importlib.util.spec_from_file_location("train", ROOT / "scripts" / "train.py")
+        train = importlib.util.module_from_spec(spec)
+        sys.modules["train"] = train
+        spec.loader.exec_module(train)
+        command = train.command_line(train.Args(**saved["args"]))
+    args.out.mkdir(parents=True, exist_ok=True)
+    shutil.copy(args.run / "best" / "best_model.zip", args.out / "model.zip")
+    for name in ("vecnormalize.pkl", "env_kwargs.json"):
+        shutil.copy(args.run / "best" / name, args.out / name)
+    training = {"algo": saved["args"]["algo"], "timesteps": timing["timesteps"],
+                "minutes": round(timing["seconds"] / 60, 1),
+                "best_at_step": int(evals["timesteps"][best]),
+                "best_eval_reward": float(evals["results"][best].mean()),
+                "randomize": [r for r in saved["args"]["randomize"].split(",") if r],
+                "n_envs": saved["n_envs"], "hyperparams": saved["hyperparams"],
+                "command": command,
+                "machine": "2 CPU cores, one torch thread, no GPU"}
+    (args.out / "training.json").write_text(json.dumps(training, indent=2) + "\n")
+    print(json.dumps(training, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
