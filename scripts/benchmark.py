@@ -7,8 +7,8 @@
 * compiled against the slow reference plant of ``tests/reference_plant.py``, same case, same run;
 * cold against warm start: a fresh process importing, building the tables and making the first
   call, with an empty numba cache and then with the cache it left;
-* ``EVSRM-v0`` steps per second at the default 5 ms control period, and the env's overhead over
-  calling the kernel directly for the same sub-steps;
+* ``EVSRM-v0`` steps per second at the default 5 ms control period, and the env's overhead: its
+  Python alone (the compiled control step stubbed out) against the control step alone;
 * a look-up-table sweep: 12 speeds (50–900 rpm) × 26 θ_on (−15…10°) × 12 i_ref (0.5–6 A) at
   θ_off = 25° in one compiled batch;
 * the batched env (one compiled call for N vehicles, :class:`agents.vec_env.EVSRMVecEnv`)
@@ -70,26 +70,44 @@ def reference_ns(plant: Plant, on: float, off: float, i_ref: float, n: int) -> f
     return (time.perf_counter() - t0) / n * 1e9
 
 
-def env_rate(repeats: int, steps: int = 400) -> tuple[float, float]:
-    """Best env step time and best bare-kernel time for the same sub-steps (s)."""
+def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
+    """Best times per step (s): the env step; its compiled control step alone (plant,
+    observation, reward) over the same trajectory; and the env's Python alone (the control
+    step replaced by a stub), which is the overhead."""
+    import numpy as np
+
+    import ev_srm_env.env as env_module
     from ev_srm_env.env import EVSRMEnv
+    from ev_srm_env.kernels.control import control_step
 
     env = EVSRMEnv()
     action = env.physical_to_action(-5.0, 4.0)
-    best_env = best_kernel = math.inf
+    a = np.asarray(action, dtype=float)
+    pl = env.plant
+    best = [math.inf] * 3
     for _ in range(repeats):
         env.reset(seed=0)
         t0 = time.perf_counter()
         for _ in range(steps):
             env.step(action)
-        best_env = min(best_env, (time.perf_counter() - t0) / steps)
-        pl = env.plant
+        best[0] = min(best[0], (time.perf_counter() - t0) / steps)
+        env.reset(seed=0)
         t0 = time.perf_counter()
         for _ in range(steps):
-            step_plant(pl.state, pl.cmd, pl.p, pl.tables.current, pl.tables.torque, pl.grid,
-                       env.n_sub, pl.dt, pl.out, pl._no_trace, 1)
-        best_kernel = min(best_kernel, (time.perf_counter() - t0) / steps)
-    return best_env, best_kernel
+            control_step(pl.state, pl.cmd, pl.p, pl.tables.current, pl.tables.torque, pl.grid,
+                         pl.dt, env.n_sub, env._y, pl._no_trace, 1, env._schedule, env._ep,
+                         env._prev, env._k, a, env._phys, env._obs)
+        best[1] = min(best[1], (time.perf_counter() - t0) / steps)
+        env.reset(seed=0)
+        env_module.control_step = lambda *args: (0.0, 0, 0, True)
+        try:
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                env.step(action)
+            best[2] = min(best[2], (time.perf_counter() - t0) / steps)
+        finally:
+            env_module.control_step = control_step
+    return best[0], best[1], best[2]
 
 
 def sweep_time(plant: Plant) -> tuple[int, float]:
@@ -205,10 +223,11 @@ def main() -> None:
         warm = min(start_time(cache) for _ in range(3))
     lines += ["", f"Start in a fresh process (import, tables, first call): cold cache {cold:.2f} s,"
               f" warm cache {warm:.2f} s (ratio {cold / warm:.1f}×)."]
-    t_env, t_kernel = env_rate(args.repeats)
+    t_env, t_kernel, t_python = env_rate(args.repeats)
     lines += ["", f"EVSRM-v0 at the 5 ms control period: {1 / t_env:.0f} steps/s "
-              f"({t_env * 1e6:.0f} µs per step against {t_kernel * 1e6:.0f} µs for the kernel "
-              f"alone: env overhead {100 * (t_env / t_kernel - 1):.0f} %)."]
+              f"({t_env * 1e6:.0f} µs per step; its compiled control step alone "
+              f"{t_kernel * 1e6:.0f} µs; the env's Python alone {t_python * 1e6:.1f} µs, an "
+              f"overhead of {100 * t_python / t_kernel:.1f} %)."]
     points, t_sweep = sweep_time(plant)
     lines += ["", f"Look-up-table sweep: {points} steady-state points in {t_sweep:.1f} s "
               f"(12 speeds × 26 θ_on × 12 i_ref, one compiled batch)."]
