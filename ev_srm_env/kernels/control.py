@@ -200,12 +200,7 @@ def control_steps_parallel(xs, cs, ps, i_table, t_table, grid, dt, n_sub, ys, sc
     vehicle's arithmetic is the same, so are the results. (The plural argument names are
     deliberate: with control_step's own names numba's parfor lowering failed with a
     duplicate-argument error.)"""
-    width = TR_PHASE + xs.shape[1] - X_PSI
     for n in prange(xs.shape[0]):
         if active[n]:
-            r, f, _, ok = control_step(xs[n], cs[n], ps[n], i_table, t_table, grid, dt, n_sub,
-                                       ys[n], np.zeros((0, width)), 1, scheds[n], eps[n],
-                                       prevs[n], k, actions[n], physs[n], observations[n])
-            rewards[n] = r
-            faults[n] = f
-            finite[n] = ok
+            _batch_row(n, xs, cs, ps, i_table, t_table, grid, dt, n_sub, ys, scheds, eps, prevs,
+                       k, actions, physs, observations, rewards, faults, finite)
