@@ -4,6 +4,10 @@
   work per sub-step is steady: no excitation, the paper's fixed angles 1°/16° and an advanced
   −5°/25° window (more phases conduct at once), both at the 6 A limit;
 * simulated seconds per wall second at the default dt, and the 12 s paper cycle's time;
+* with ``--against REV``, the same cases at an earlier git revision, before against after
+  (its ``ev_srm_env`` checked out into a temporary folder and timed in a subprocess);
+* the paper cycle driven by each baseline through the env: its compiled control steps
+  alone and the whole episode;
 * compiled against the slow reference plant of ``tests/reference_plant.py``, same case, same run;
 * cold against warm start: a fresh process importing, building the tables and making the first
   call, with an empty numba cache and then with the cache it left;
@@ -15,11 +19,12 @@
   against N single envs in SB3's ``DummyVecEnv``, N = 1, 8, 64, 256 (serial, and with
   ``parallel=True`` over numba's threads);
 * the share of SB3 PPO's and SAC's wall time spent in the env (time inside ``step`` and
-  ``reset`` of the VecEnv over a short training run, one torch thread), with DummyVecEnv and
-  with the batched env.
+  ``reset`` of the VecEnv over a short training run with the hyperparameters of
+  ``scripts/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
 
 Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
-``results/benchmark.md``. Usage: ``python scripts/benchmark.py [--repeats 5] [--quick]``.
+``results/benchmark.md``. Usage:
+``python scripts/benchmark.py [--repeats 5] [--quick] [--against REV]``.
 """
 
 from __future__ import annotations
@@ -49,15 +54,18 @@ COLD = ("import time; t = time.perf_counter(); from ev_srm_env.plant import Plan
         "p = Plant(); p.step(0.0175, 0.28, 6.0, 10); print(time.perf_counter() - t)")
 
 
-def kernel_ns(plant: Plant, on: float, off: float, i_ref: float, n: int, repeats: int) -> float:
-    best = math.inf
+def kernel_ns(plant: Plant, n: int, repeats: int) -> dict[str, float]:
+    """Best ns per sub-step of each of CASES; the repeats go round all cases in turn, so that a
+    slow spell of this shared machine does not fall on one case's every repeat."""
+    best = dict.fromkeys(CASES, math.inf)
     for _ in range(repeats):
-        plant.reset(v=0.3)
-        plant.step(on * DEG, off * DEG, i_ref, 5000, hold_speed=True)  # settle
-        t0 = time.perf_counter()
-        step_plant(plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
-                   plant.grid, n, plant.dt, plant.out, plant._no_trace, 1)
-        best = min(best, (time.perf_counter() - t0) / n * 1e9)
+        for name, (on, off, i_ref) in CASES.items():
+            plant.reset(v=0.3)
+            plant.step(on * DEG, off * DEG, i_ref, 5000, hold_speed=True)  # settle
+            t0 = time.perf_counter()
+            step_plant(plant.state, plant.cmd, plant.p, plant.tables.current,
+                       plant.tables.torque, plant.grid, n, plant.dt, plant.out, plant._no_trace, 1)
+            best[name] = min(best[name], (time.perf_counter() - t0) / n * 1e9)
     return best
 
 
@@ -110,6 +118,57 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
     return best[0], best[1], best[2]
 
 
+def paper_cycle_time(policy: str, repeats: int) -> tuple[float, float, float]:
+    """The paper cycle driven by a baseline through EVSRM-v0: simulated seconds, best wall time
+    (s) of its compiled control steps alone (plant, observation, reward), and of the episode."""
+    import ev_srm_env.env as env_module
+    from agents.evaluate import make_env, make_policy, run_episode
+    from ev_srm_env.kernels.control import control_step
+
+    spent = [0.0]
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        out = control_step(*args)
+        spent[0] += time.perf_counter() - t0
+        return out
+
+    env = make_env(policy, "paper_cycle")
+    pol = make_policy(policy, env)
+    best_kernel = best_episode = math.inf
+    env_module.control_step = timed
+    try:
+        for _ in range(repeats):
+            spent[0] = 0.0
+            t0 = time.perf_counter()
+            record = run_episode(env, pol, seed=0)
+            best_episode = min(best_episode, time.perf_counter() - t0)
+            best_kernel = min(best_kernel, spent[0])
+    finally:
+        env_module.control_step = control_step
+    return float(record["time"][-1]), best_kernel, best_episode
+
+
+def against(rev: str, n: int, repeats: int) -> dict[str, float]:
+    """:func:`kernel_ns` at git revision ``rev``: its ``ev_srm_env`` checked out into a temporary
+    folder and timed in a subprocess by this script's :func:`kernel_ns`."""
+    import json
+
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "archive", rev, "ev_srm_env"], cwd=ROOT, check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import benchmark as b; "
+                "from ev_srm_env.plant import Plant; p = Plant(); p.step(0.0175, 0.28, 6.0, 10); "
+                f"print(json.dumps(b.kernel_ns(p, {n}, {repeats})))")
+        env = dict(os.environ, PYTHONPATH=tmp, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"))
+        subprocess.run([sys.executable, "-c", "import ev_srm_env.plant"], env=env, check=True,
+                       cwd=tmp)  # compile into the cache first
+        out = subprocess.run([sys.executable, "-c", code, str(ROOT / "scripts")], env=env,
+                             capture_output=True, text=True, check=True, cwd=tmp)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def sweep_time(plant: Plant) -> tuple[int, float]:
     """Points and wall time (s) of the look-up-table sweep."""
     import numpy as np
@@ -138,28 +197,32 @@ def vec_rates(n: int, steps: int, repeats: int) -> dict[str, float]:
             "batched": EVSRMVecEnv(n, tables=tables),
             "batched, parallel": EVSRMVecEnv(n, parallel=True, tables=tables)}
     action = np.tile(np.array([[0.2, 0.0]], dtype=np.float32), (n, 1))  # −2.5°, 3 A
-    rates = {}
-    for name, venv in envs.items():
-        best = math.inf
-        for _ in range(repeats):
+    best = dict.fromkeys(envs, math.inf)
+    for _ in range(repeats):  # round the env kinds in turn, as kernel_ns does
+        for name, venv in envs.items():
             venv.seed(0)
             venv.reset()
             venv.step(action)
             t0 = time.perf_counter()
             for _ in range(steps):
                 venv.step(action)
-            best = min(best, time.perf_counter() - t0)
-        rates[name] = steps * n / best
+            best[name] = min(best[name], time.perf_counter() - t0)
+    for venv in envs.values():
         venv.close()
-    return rates
+    return {name: steps * n / t for name, t in best.items()}
 
 
-def env_share(algo: str, batched: bool, timesteps: int) -> tuple[float, float]:
-    """Wall time (s) of a short SB3 training on 8 envs and the share of it inside the env."""
+def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
+              ) -> tuple[float, float]:
+    """Wall time (s) of a short SB3 training with the project's hyperparameters
+    (``scripts/hyperparams/<algo>.yml``: PPO on 8 envs, SAC on 1; SAC's learning starts after
+    200 steps instead of 5,000 so that the short run trains) and the share of it spent inside
+    the env (``step`` and ``reset`` of the VecEnv under ``VecNormalize``)."""
     import gymnasium as gym
+    import stable_baselines3 as sb3
     import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper, VecNormalize
+    from train import algo_kwargs, load_hyperparams, normalize_kwargs
 
     from agents.vec_env import EVSRMVecEnv
 
@@ -179,17 +242,22 @@ def env_share(algo: str, batched: bool, timesteps: int) -> tuple[float, float]:
             return out
 
     torch.set_num_threads(1)
-    n = 8 if algo == "ppo" else 1
-    base = (EVSRMVecEnv(n) if batched
+    hp = load_hyperparams(ROOT / "scripts" / "hyperparams" / f"{algo}.yml")
+    n = int(hp.get("n_envs", 1))
+    base = (EVSRMVecEnv(n, parallel=parallel) if batched
             else DummyVecEnv([lambda: gym.make("EVSRM-v0")] * n))
-    venv = Timed(base)
-    model = (PPO("MlpPolicy", venv, n_steps=256, batch_size=256, seed=0, device="cpu")
-             if algo == "ppo" else
-             SAC("MlpPolicy", venv, learning_starts=200, seed=0, device="cpu"))
+    timed = Timed(base)
+    norm = normalize_kwargs(hp)
+    venv = VecNormalize(timed, gamma=float(hp.get("gamma", 0.99)), **norm) if norm else timed
+    kwargs = algo_kwargs(hp, venv.action_space.shape[0])
+    if "learning_starts" in kwargs:
+        kwargs["learning_starts"] = 200
+    model = getattr(sb3, algo.upper())(hp.get("policy", "MlpPolicy"), venv, seed=0,
+                                       device="cpu", **kwargs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps)
     wall = time.perf_counter() - t0
-    return wall, venv.spent / wall
+    return wall, timed.spent / wall
 
 
 def start_time(cache: str) -> float:
@@ -204,6 +272,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats (best is kept)")
     ap.add_argument("--substeps", type=int, default=250_000, help="sub-steps per timing")
     ap.add_argument("--quick", action="store_true", help="shorter runs (a smoke check)")
+    ap.add_argument("--against", metavar="REV", help="also time the plant of this git revision "
+                    "(e.g. HEAD~1) in the same run: before against after")
     args = ap.parse_args()
     if args.repeats < 1 or args.substeps < 1000:
         ap.error("--repeats must be ≥ 1 and --substeps ≥ 1000")
@@ -213,11 +283,30 @@ def main() -> None:
     dt = plant.dt
     lines = ["| case | ns per sub-step | simulated s per wall s | 12 s cycle (s) "
              "| reference ns per sub-step | compiled speed-up |", "|" + "---|" * 6]
+    # this tree and the revision --against in alternating rounds, the best of all rounds
+    after = dict.fromkeys(CASES, math.inf)
+    before = dict.fromkeys(CASES, math.inf) if args.against else {}
+    for _ in range(args.repeats):
+        now = kernel_ns(plant, args.substeps, 3)
+        after = {k: min(after[k], now[k]) for k in CASES}
+        if args.against:
+            then = against(args.against, args.substeps, 3)
+            before = {k: min(before[k], then[k]) for k in CASES}
+    if before:
+        lines[0] += f" {args.against} ns per sub-step | speed-up over {args.against} |"
+        lines[1] += "---|---|"
     for name, (on, off, i_ref) in CASES.items():
-        ns = kernel_ns(plant, on, off, i_ref, args.substeps, args.repeats)
+        ns = after[name]
         ref = reference_ns(plant, on, off, i_ref, 2000)
         lines.append(f"| {name} | {ns:.1f} | {dt / (ns * 1e-9):.1f} | {12.0 / dt * ns * 1e-9:.3f} "
-                     f"| {ref:.0f} | {ref / ns:.0f}× |")
+                     f"| {ref:.0f} | {ref / ns:.0f}× |"
+                     + (f" {before[name]:.1f} | {before[name] / ns:.2f}× |" if before else ""))
+    lines += ["", "The paper cycle driven by each baseline (its compiled control steps alone, and "
+              "the whole episode with the env's and the policy's Python):", "",
+              "| policy | simulated (s) | control steps (s) | episode (s) |", "|---|---|---|---|"]
+    for policy in ("fixed", "lut"):
+        sim, t_k, t_ep = paper_cycle_time(policy, args.repeats)
+        lines.append(f"| {policy} | {sim:.2f} | {t_k:.3f} | {t_ep:.3f} |")
     with tempfile.TemporaryDirectory() as cache:
         cold = start_time(cache)
         warm = min(start_time(cache) for _ in range(3))
@@ -240,15 +329,16 @@ def main() -> None:
         lines.append(f"| {n} | {r['dummy']:.0f} | {r['batched']:.0f} | "
                      f"{r['batched'] / r['dummy']:.2f}× | {r['batched, parallel']:.0f} | "
                      f"{r['batched, parallel'] / r['dummy']:.2f}× |")
-    lines += ["", "Share of SB3's training wall time spent in the env (one torch thread; PPO on "
-              "8 envs, SAC on 1):", "", "| algorithm | env | steps | wall (s) | in the env |",
+    lines += ["", "Share of SB3's training wall time spent in the env (one torch thread, the "
+              "hyperparameters of `scripts/hyperparams/`: PPO on 8 envs, SAC on 1):", "",
+              "| algorithm | env | steps | wall (s) | in the env |",
               "|---|---|---|---|---|"]
     for algo, steps in (("ppo", 4096 if args.quick else 16384),
                         ("sac", 1000 if args.quick else 3000)):
-        for batched in (False, True):
-            wall, share = env_share(algo, batched, steps)
-            lines.append(f"| {algo.upper()} | {'batched' if batched else 'DummyVecEnv'} | "
-                         f"{steps} | {wall:.1f} | {100 * share:.0f} % |")
+        for kind in ("DummyVecEnv", "batched", "batched, parallel"):
+            wall, share = env_share(algo, kind != "DummyVecEnv", steps, kind.endswith("parallel"))
+            lines.append(f"| {algo.upper()} | {kind} | {steps} | {wall:.1f} | "
+                         f"{100 * share:.0f} % |")
     report = "\n".join([f"Benchmark, dt = {dt * 1e6:g} µs, plant cases with the speed held at "
                         f"0.3 m/s, best of {args.repeats}; `python scripts/benchmark.py"
                         f"{' --quick' if args.quick else ''}`.", ""] + lines)

@@ -6,7 +6,8 @@
 The hyperparameters come from ``scripts/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by the
 env id). Training envs: the ``random`` scenario with the domain randomisation of
 ``--randomize``, seeded, under ``VecMonitor``. With ``n_envs`` > 1 they step in one compiled
-call (the batched env, 1.1–1.6× faster than DummyVecEnv; ``--no-batched`` for DummyVecEnv).
+call (the batched env; ``--no-batched`` for DummyVecEnv), spread over numba's threads
+(``--no-parallel`` for one; ``python scripts/benchmark.py`` measures both).
 ``VecNormalize`` wraps them when the file asks for it. The evaluation callback runs held-out
 scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
 ``runs/EVSRM-v0__<algo>__<seed>/``:
@@ -64,6 +65,9 @@ class Args:
     out: str = field(default="runs", metadata={"help": "folder of the runs"})
     batched: bool = field(default=True, metadata={
         "help": "with n_envs > 1, step all training envs in one compiled call (EVSRMVecEnv)"})
+    parallel: bool = field(default=True, metadata={
+        "help": "spread the batched env's vehicles over numba's threads (rollouts and updates "
+                "alternate, so the rollouts may use every core)"})
     progress_bar: bool = field(default=True, metadata={"help": "SB3's progress bar"})
 
 
@@ -116,9 +120,39 @@ def _eval_kwargs(text: str) -> dict:
     return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": torch.nn}) if text else {}
 
 
+def algo_kwargs(hp: dict, n_actions: int) -> dict:
+    """The SB3 constructor arguments of an rl-zoo3 entry ``hp`` (``policy`` and the wrapper
+    settings left out; ``noise_type: normal`` becomes a ``NormalActionNoise``, and
+    ``learning_rate`` or ``clip_range`` written ``lin_<start>`` a schedule falling linearly
+    from start to 0, as in rl-zoo3)."""
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KWARGS}
+    kwargs["policy_kwargs"] = _eval_kwargs(kwargs.get("policy_kwargs", ""))
+    for key in ("learning_rate", "clip_range"):  # rl-zoo3's linear schedules, "lin_<start>"
+        value = kwargs.get(key)
+        if isinstance(value, str):
+            if not value.startswith("lin_"):
+                raise SystemExit(f"{key}: {value!r} is neither a number nor lin_<start>")
+            start = float(value[4:])
+            kwargs[key] = lambda progress_remaining, start=start: progress_remaining * start
+    if hp.get("noise_type") == "normal":
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions),
+                                                   float(hp["noise_std"]) * np.ones(n_actions))
+    return kwargs
+
+
+def normalize_kwargs(hp: dict) -> dict | None:
+    """``VecNormalize`` arguments of an rl-zoo3 entry, or None for no normalisation."""
+    normalize = hp.get("normalize", False)
+    if isinstance(normalize, str):
+        return _eval_kwargs(normalize)
+    return {} if normalize is True else None
+
+
 def train(args: Args) -> Path:
     import gymnasium as gym
-    import numpy as np
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.callbacks import (
@@ -126,7 +160,6 @@ def train(args: Args) -> Path:
         CheckpointCallback,
         EvalCallback,
     )
-    from stable_baselines3.common.noise import NormalActionNoise
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
@@ -137,9 +170,7 @@ def train(args: Args) -> Path:
     hp = {**load_hyperparams(conf_file), **json.loads(args.hyperparams)}
     timesteps = int(args.timesteps or hp["n_timesteps"])
     n_envs = int(args.n_envs or hp.get("n_envs", 1))
-    normalize = hp.get("normalize", False)
-    normalize = _eval_kwargs(normalize) if isinstance(normalize, str) else (
-        {} if normalize is True else None)
+    normalize = normalize_kwargs(hp)
     env_kwargs = json.loads(args.env_kwargs)
     randomize = tuple(r for r in args.randomize.split(",") if r)
     run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
@@ -147,7 +178,7 @@ def train(args: Args) -> Path:
 
     train_kwargs = {"scenario": "random", "randomize": randomize, **env_kwargs}
     if args.batched and n_envs > 1:  # one compiled call for all vehicles (same trajectories)
-        venv = VecMonitor(EVSRMVecEnv(n_envs, **train_kwargs))
+        venv = VecMonitor(EVSRMVecEnv(n_envs, parallel=args.parallel, **train_kwargs))
     else:
         venv = VecMonitor(DummyVecEnv([lambda: gym.make(ENV_ID, **train_kwargs)] * n_envs))
     venv.seed(args.seed)  # sub-env k gets seed + k, as make_vec_env does
@@ -162,15 +193,10 @@ def train(args: Args) -> Path:
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
                                 **{k: v for k, v in normalize.items() if k != "norm_reward"})
 
-    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KWARGS}
-    kwargs["policy_kwargs"] = _eval_kwargs(kwargs.get("policy_kwargs", ""))
-    if hp.get("noise_type") == "normal":
-        n_act = venv.action_space.shape[0]
-        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_act),
-                                                   float(hp["noise_std"]) * np.ones(n_act))
     cls = getattr(sb3, args.algo.upper())
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=args.seed, device="cpu", verbose=0,
-                tensorboard_log=str(run / "tb"), **kwargs)
+                tensorboard_log=str(run / "tb"),
+                **algo_kwargs(hp, venv.action_space.shape[0]))
 
     def save_beside(folder: Path) -> None:
         """What a model needs beside it: normalisation statistics and env arguments."""

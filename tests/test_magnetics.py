@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ev_srm_env import magnetics as M
-from ev_srm_env.kernels.magnetics import angle_cell, lookup
+from ev_srm_env.kernels.magnetics import lookup
 from ev_srm_env.params import PRESETS, get_preset
 
 
@@ -24,8 +24,7 @@ def _table_at(table, tables, theta, y, inv_dy):
     g = tables.grid()
     out = np.empty(theta.size)
     for n, (th, yy) in enumerate(zip(theta, y, strict=True)):
-        j, w = angle_cell(float(th), g[0], tables.n_theta)
-        out[n] = lookup(table, j, w, float(yy), inv_dy)
+        out[n] = lookup(table, float(th) * g[0], float(yy) * inv_dy)
     return out
 
 

@@ -231,6 +231,34 @@ def test_phases_are_displaced_by_the_stroke_and_the_offset_delays_excitation(par
             assert abs(angle - expected) <= 2 * dtheta
 
 
+@pytest.mark.parametrize("v", [0.3, -0.3])
+@pytest.mark.parametrize("offset_deg", [0.0, 7.3])
+def test_an_idle_phase_switches_on_at_the_first_sub_step_inside_its_window(params, plant, v,
+                                                                           offset_deg):
+    """The kernel skips a phase with no flux for whole mechanical blocks while its window is
+    out of reach; the skip must never delay the turn-on: at either direction of rotation a
+    phase switches on at the first sub-step whose angle (as the converter sees it) lies in
+    [θ_on, θ_off), forwards at θ_on, backwards at θ_off."""
+    m = params.motor
+    on, off, offset = 2 * DEG, 17 * DEG, offset_deg * DEG
+    plant.reset(v=v, theta=11 * DEG)
+    _, trace = plant.step(on, off, 3.0, 80000, offset=offset, hold_speed=True, trace_every=1)
+    q = plant.phases
+    step = abs(trace[1, L.TR_THETA] - trace[0, L.TR_THETA])
+    assert 0 < step < 1e-3
+    u_dc = params.converter.u_dc
+    for k in range(q):
+        u = trace[:, L.TR_PHASE + q + k]
+        i = trace[:, L.TR_PHASE + k]
+        starts = np.flatnonzero((u[1:] == u_dc) & (u[:-1] == 0.0) & (i[:-1] == 0.0)) + 1
+        assert starts.size >= 2  # the run covers several strokes of every phase
+        seen = np.mod(trace[starts, L.TR_THETA] - k * m.stroke - offset, m.period)
+        if v > 0:
+            assert np.all((seen >= on - 1e-9) & (seen < on + step + 1e-9))
+        else:
+            assert np.all((seen < off + 1e-9) & (seen >= off - step - 1e-9))
+
+
 def test_offset_moves_only_the_window_not_the_magnetics(plant):
     """Angles θ_on − δ, θ_off − δ seen through a delay δ excite the true window θ_on, θ_off: the
     torque is the same. Shifting the magnetics too would change it."""

@@ -53,3 +53,13 @@ def test_bad_arguments_are_refused():
     train = _train_module()
     with pytest.raises(SystemExit):
         train.parse_args(["--algo", "dqn"])
+
+
+def test_rl_zoo_linear_schedules_fall_from_their_start_to_zero():
+    train = _train_module()
+    kwargs = train.algo_kwargs({"learning_rate": "lin_3e-4", "clip_range": 0.2}, 2)
+    assert kwargs["clip_range"] == 0.2
+    assert kwargs["learning_rate"](1.0) == pytest.approx(3e-4)
+    assert kwargs["learning_rate"](0.25) == pytest.approx(7.5e-5)
+    with pytest.raises(SystemExit, match="learning_rate"):
+        train.algo_kwargs({"learning_rate": "exp_3e-4"}, 2)

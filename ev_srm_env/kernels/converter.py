@@ -36,12 +36,12 @@ def update_hysteresis(mode, i_ph, i_ref, half_band, in_window, chop_level):
     """
     if not in_window:
         return MODE_DEMAG, -1.0
-    if mode != MODE_ON and mode != MODE_CHOP:
-        mode = MODE_ON if i_ph < i_ref else MODE_CHOP
     if i_ph >= i_ref + half_band:
         mode = MODE_CHOP
     elif i_ph <= i_ref - half_band:
         mode = MODE_ON
+    elif mode != MODE_ON and mode != MODE_CHOP:
+        mode = MODE_ON if i_ph < i_ref else MODE_CHOP  # entering the window within the band
     if mode == MODE_ON:
         return mode, 1.0
     return mode, chop_level

@@ -2,75 +2,66 @@
 
 Tables are indexed ``table[j, k]``: row j is the angle θ_j = j·Δθ over one electrical period
 (the last row repeats the first), column k the flux ψ_k = k·Δψ (current table i(θ, ψ)) or the
-current i_k = k·Δi (torque table T(θ, i)). The angle weights are computed once per phase and
-sub-step and shared by both look-ups. Indices are unsigned integers: numba then emits no
-negative-index wraparound on every table access (the hot path of the plant).
+current i_k = k·Δi (torque table T(θ, i)). A coordinate is located on its grid by
+:func:`grid_cell`, which the plant calls with the cell of the previous sub-step: the angle, the
+flux and the current move a small fraction of a cell per sub-step, so the test that the cell is
+still valid is a branch the processor predicts, with no float-integer conversion, and the table
+loads do not wait for the flux (they leave the flux's loop-carried chain). The angle weights are
+shared by the current and the torque look-ups. Indices are unsigned integers: numba then emits
+no negative-index wraparound on every table access (the hot path of the plant).
 """
 
 import numpy as np
 from numba import njit
 
+from . import FASTMATH
 
-@njit(cache=True)
-def angle_cell(theta, inv_d_theta, n_theta):
-    """Row index and fractional weight of ``theta`` (rad, in [0, period)) on the angle grid.
 
-    ``inv_d_theta`` is 1/Δθ (1/rad), ``n_theta`` the number of angle intervals.
+@njit(cache=True, fastmath=FASTMATH)
+def grid_cell(x, k, k_f, last):
+    """Cell of the grid coordinate ``x`` (-, the coordinate over its grid step) as ``(k, k_f)``.
+
+    ``k`` (unsigned) and ``k_f`` = float(k) are the cell of the previous call (any valid cell
+    will do to start); ``last`` is the last cell, the number of intervals minus one. Beyond it
+    the last cell is used (a linear extension), before the first (x ≤ 0) the first.
     """
-    x = theta * inv_d_theta
-    if x <= 0.0:
-        return np.uint64(0), 0.0
-    j = np.uint64(x)
-    if j > np.uint64(n_theta - 1):
-        j = np.uint64(n_theta - 1)
-    return j, x - j
-
-
-@njit(cache=True)
-def lookup(table, j, w_theta, y, inv_dy):
-    """Bilinear value of ``table`` at row ``j + w_theta`` and column coordinate ``y`` ≥ 0.
-
-    ``y`` is in the column's unit (Wb or A) and ``inv_dy`` its inverse grid step. Beyond the last
-    column the last interval is extended linearly (the iron's saturated incremental slope).
-    """
-    x = y * inv_dy
-    n = np.uint64(table.shape[1] - 2)
+    if x >= k_f and x < k_f + 1.0:
+        return k, k_f
     k = np.uint64(x) if x > 0.0 else np.uint64(0)
-    if k > n:
-        k = n
-    w = x - k
+    if k > np.uint64(last):
+        k = np.uint64(last)
+    return k, float(k)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def bilinear(table, j, w_row, k, w_col):
+    """Bilinear value of ``table`` at row ``j + w_row`` and column ``k + w_col`` (weights in
+    [0, 1), beyond 1 in the last cell: the extension)."""
     one = np.uint64(1)
-    a = table[j, k] + w * (table[j, k + one] - table[j, k])
-    b = table[j + one, k] + w * (table[j + one, k + one] - table[j + one, k])
-    return a + w_theta * (b - a)
+    a = table[j, k] + w_col * (table[j, k + one] - table[j, k])
+    b = table[j + one, k] + w_col * (table[j + one, k + one] - table[j + one, k])
+    return a + w_row * (b - a)
 
 
-@njit(cache=True)
-def flux_cell(x_psi, k_prev, n_psi):
-    """Column of the current table holding the flux coordinate ``x_psi`` = ψ/Δψ (-).
+@njit(cache=True, fastmath=FASTMATH)
+def current_affine(i_table, j, w_row, k, k_f, inv_d_psi):
+    """Bilinear i(θ, ψ) of cell (row ``j`` + ``w_row``, column ``k`` = ``k_f``) as i = α + β·ψ.
 
-    ``k_prev`` is the phase's column at the previous sub-step: the flux moves a small fraction of a
-    cell per sub-step, so the test that it is still valid is a branch the processor predicts, and
-    the table loads do not wait for the flux (they leave the flux's loop-carried chain). Beyond the
-    last column the last interval is used (linear extension).
-    """
-    if x_psi >= k_prev and x_psi < k_prev + 1.0:
-        return k_prev
-    k = np.uint64(x_psi) if x_psi > 0.0 else np.uint64(0)
-    if k > np.uint64(n_psi - 1):
-        k = np.uint64(n_psi - 1)
-    return k
-
-
-@njit(cache=True)
-def current_affine(i_table, j, w_theta, k, inv_d_psi):
-    """Bilinear i(θ, ψ) of cell (row ``j`` + ``w_theta``, column ``k``) as i = α + β·ψ.
-
-    Returns α (A) and β (A/Wb). At a fixed angle bilinear interpolation is affine in ψ within a
-    cell, which lets the plant write the flux update of eq 12 as one multiply-add.
+    Returns α (A) and β (A/Wb); ``inv_d_psi`` is 1/Δψ (1/Wb). At a fixed angle bilinear
+    interpolation is affine in ψ within a cell, which lets the plant write the flux update of
+    eq 12 as one multiply-add.
     """
     one = np.uint64(1)
-    v0 = i_table[j, k] + w_theta * (i_table[j + one, k] - i_table[j, k])
-    v1 = i_table[j, k + one] + w_theta * (i_table[j + one, k + one] - i_table[j, k + one])
+    v0 = i_table[j, k] + w_row * (i_table[j + one, k] - i_table[j, k])
+    v1 = i_table[j, k + one] + w_row * (i_table[j + one, k + one] - i_table[j, k + one])
     slope = v1 - v0
-    return v0 - slope * k, slope * inv_d_psi
+    return v0 - slope * k_f, slope * inv_d_psi
+
+
+@njit(cache=True)
+def lookup(table, x_row, x_col):
+    """Bilinear value of ``table`` at the grid coordinates ``x_row`` (angle over Δθ, in
+    [0, rows − 1]) and ``x_col`` ≥ 0 (flux over Δψ or current over Δi), without a cached cell."""
+    j, j_f = grid_cell(x_row, np.uint64(0), 0.0, table.shape[0] - 2)
+    k, k_f = grid_cell(x_col, np.uint64(0), 0.0, table.shape[1] - 2)
+    return bilinear(table, j, x_row - j_f, k, x_col - k_f)

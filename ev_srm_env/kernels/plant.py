@@ -23,9 +23,15 @@ work ∫T_e·ω_m dt is summed as the mechanics sees it. A call ends with a full
 so a call of n_sub sub-steps is self-contained; n_sub a multiple of mech_every makes the split
 of a run into calls irrelevant.
 
-Speed: the current look-up is written as i = α + β·ψ within a cached table cell, so the flux
-update is one multiply-add on its loop-carried chain; phases with no flux outside their window are
-skipped. No allocation inside the loop.
+Speed: the loop runs over mechanical blocks of mech_every sub-steps, within which ω_m is held,
+so the phases are independent and each phase's sub-steps run in a tight loop with its flux,
+mode and table cells in registers; the block's torques are summed per sub-step in phase order
+(the same sums as a phase-inner loop). A phase with no flux whose window lies outside the arc
+the rotor sweeps in the block is skipped for the whole block. The table cells are cached per
+phase (:func:`.magnetics.grid_cell`) and the current look-up is written as i = α + β·ψ within
+the cell, so the flux update is one multiply-add on its loop-carried chain. Fused
+multiply-adds are allowed (:data:`ev_srm_env.kernels.FASTMATH`). No allocation inside the loop.
+``python scripts/benchmark.py`` measures it.
 
 Energy books: over a sub-step the DC link delivers u·ī·dt and the winding dissipates R·i·ī·dt,
 with ī the mean of the current at the ends of the sub-step. Since ψ advances with R·i at the
@@ -39,6 +45,7 @@ import math
 import numpy as np
 from numba import njit
 
+from . import FASTMATH
 from .converter import MODE_IDLE, update_hysteresis
 from .drivetrain import coupling_torque, shaft_torque
 from .layout import (
@@ -101,11 +108,11 @@ from .layout import (
     Y_T_STD,
     Y_V_MEAN,
 )
-from .magnetics import angle_cell, current_affine, flux_cell, lookup
+from .magnetics import bilinear, current_affine, grid_cell
 from .vehicle import advance_velocity, road_load
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every):
     """Advance the plant state ``x`` in place by ``n_sub`` sub-steps of ``dt`` (s).
 
@@ -156,8 +163,9 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     inv_d_psi = grid[1]
     inv_d_i = grid[2]
     psi_max = grid[3]
-    n_theta = i_table.shape[0] - 1
-    n_psi = i_table.shape[1] - 1
+    last_theta = i_table.shape[0] - 2  # last cells of the grids
+    last_psi = i_table.shape[1] - 2
+    last_i = t_table.shape[1] - 2
 
     i_ref = c[C_I_REF]
     hold = c[C_HOLD] != 0.0
@@ -176,10 +184,12 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     dist = x[X_DIST]
     time0 = x[X_TIME]
     dist0 = dist
-    k_cell = np.zeros(q, np.uint64)  # cached flux column per phase (any start is valid)
+    psis = np.empty(q)
     modes = np.empty(q, np.int64)  # converter modes, integers for the call (floats in x)
     for k in range(q):
+        psis[k] = x[X_PSI + k]
         modes[k] = int(x[X_PSI + q + k])
+    cells = np.zeros((q, 3))  # cached angle row, flux and current columns per phase
 
     sum_t = 0.0
     sum_t2 = 0.0
@@ -198,104 +208,146 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     n_rows = trace.shape[0]
     n_rec = 0
     countdown = 0
-    blk_t = 0.0
-    blk_n = 0
 
-    for n in range(n_sub):
-        rec = False
-        if n_rec < n_rows:
-            if countdown == 0:
-                rec = True
-                countdown = trace_every
-            countdown -= 1
-        t_e = 0.0
-        over = False
+    th_blk = np.empty(m_every)  # rotor angle at each sub-step of a mechanical block
+    t_blk = np.empty(m_every)  # electromagnetic torque at each sub-step of the block
+    row_blk = np.empty(m_every, np.int64)  # trace row of each sub-step, −1 for none
+    over_blk = np.empty(m_every, np.bool_)
+    n0 = 0
+    while n0 < n_sub:
+        nb = min(m_every, n_sub - n0)
+        # θ at the held speed (eq 15) and the trace rows of the block's sub-steps
+        blk_rows = False
+        for m in range(nb):
+            th_blk[m] = theta
+            t_blk[m] = 0.0
+            over_blk[m] = False
+            row_blk[m] = -1
+            if n_rec < n_rows:
+                if countdown == 0:
+                    row_blk[m] = n_rec
+                    blk_rows = True
+                    n_rec += 1
+                    countdown = trace_every
+                countdown -= 1
+            theta += omega_m * dt
+            if theta >= period:
+                theta -= period
+            elif theta < 0.0:
+                theta += period
+        sweep = abs(omega_m) * dt * (nb + 1) + 1e-9  # arc of the block, with a rounding margin
         for k in range(q):
-            th = theta - k * stroke
-            if th < 0.0:
-                th += period
-            d = th - win_start
-            if d < 0.0:
-                d += period
-            in_win = d < width
-            psi = x[X_PSI + k]
-            if psi <= 0.0 and not in_win:
-                modes[k] = MODE_IDLE
-                if rec:
-                    trace[n_rec, TR_PHASE + k] = 0.0
-                    trace[n_rec, TR_PHASE + q + k] = 0.0
-                continue
-            j, w_th = angle_cell(th, inv_d_theta, n_theta)
-            x_psi = psi * inv_d_psi
-            kk = flux_cell(x_psi, k_cell[k], n_psi)
-            k_cell[k] = kk
-            alpha, beta = current_affine(i_table, j, w_th, kk, inv_d_psi)
-            i_ph = alpha + beta * psi
-            if i_ph < 0.0:
-                i_ph = 0.0
-            if psi > psi_max:
-                over = True
-            mode, s = update_hysteresis(modes[k], i_ph, i_ref, half_band, in_win, chop_level)
-            u = s * u_dc
-            # eq 12, ψ += (u − R·i)·dt with i = α + β·ψ: one multiply-add on the flux's chain
-            psi_new = psi * (1.0 - beta * r_dt) + (u - r_s * alpha) * dt
-            h = dt
-            if psi_new < 0.0:
-                # the flux reaches zero within the sub-step: the diode stops conducting there
-                h = dt * psi / (psi - psi_new)
-                psi_new = 0.0
-                i_mid = 0.5 * i_ph
-                if not in_win:
+            psi = psis[k]
+            shift = k * stroke
+            if psi <= 0.0:
+                d = th_blk[0] - shift
+                if d < 0.0:
+                    d += period
+                d -= win_start
+                if d < 0.0:
+                    d += period
+                if d >= width + sweep and d <= period - sweep:
+                    # no flux and no window in the block: idle throughout
+                    modes[k] = MODE_IDLE
+                    if blk_rows:
+                        for m in range(nb):
+                            if row_blk[m] >= 0:
+                                trace[row_blk[m], TR_PHASE + k] = 0.0
+                                trace[row_blk[m], TR_PHASE + q + k] = 0.0
+                    continue
+            mode = modes[k]
+            j_f = cells[k, 0]
+            kk_f = cells[k, 1]
+            kt_f = cells[k, 2]
+            j = np.uint64(j_f)
+            kk = np.uint64(kk_f)
+            kt = np.uint64(kt_f)
+            for m in range(nb):
+                th = th_blk[m] - shift
+                if th < 0.0:
+                    th += period
+                d = th - win_start
+                if d < 0.0:
+                    d += period
+                in_win = d < width
+                row = row_blk[m]
+                if psi <= 0.0 and not in_win:
                     mode = MODE_IDLE
-            else:
-                # mean current over the sub-step: i is affine in ψ within the cell, so
-                # ∫i dψ = i_mid·Δψ exactly and the energy books balance for this scheme
-                i_mid = 0.5 * (i_ph + max(alpha + beta * psi_new, 0.0))
-            x[X_PSI + k] = psi_new
+                    if row >= 0:
+                        trace[row, TR_PHASE + k] = 0.0
+                        trace[row, TR_PHASE + q + k] = 0.0
+                    continue
+                x_th = th * inv_d_theta
+                j, j_f = grid_cell(x_th, j, j_f, last_theta)
+                w_th = x_th - j_f
+                kk, kk_f = grid_cell(psi * inv_d_psi, kk, kk_f, last_psi)
+                alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
+                i_ph = alpha + beta * psi
+                if i_ph < 0.0:
+                    i_ph = 0.0
+                if psi > psi_max:
+                    over_blk[m] = True
+                mode, s = update_hysteresis(mode, i_ph, i_ref, half_band, in_win, chop_level)
+                u = s * u_dc
+                # eq 12, ψ += (u − R·i)·dt with i = α + β·ψ: one multiply-add on the flux's chain
+                psi_new = psi * (1.0 - beta * r_dt) + (u - r_s * alpha) * dt
+                h = dt
+                if psi_new < 0.0:
+                    # the flux reaches zero within the sub-step: the diode stops conducting there
+                    h = dt * psi / (psi - psi_new)
+                    psi_new = 0.0
+                    i_mid = 0.5 * i_ph
+                    if not in_win:
+                        mode = MODE_IDLE
+                else:
+                    # mean current over the sub-step: i is affine in ψ within the cell, so
+                    # ∫i dψ = i_mid·Δψ exactly and the energy books balance for this scheme
+                    i_mid = 0.5 * (i_ph + max(alpha + beta * psi_new, 0.0))
+                psi = psi_new
+                e_dc += u * i_mid * h
+                e_cu += r_s * i_ph * i_mid * h
+                x_i = i_ph * inv_d_i
+                kt, kt_f = grid_cell(x_i, kt, kt_f, last_i)
+                t_blk[m] += bilinear(t_table, j, w_th, kt, x_i - kt_f)  # eq 13, phase by phase
+                sum_i2 += i_ph * i_ph
+                if i_ph > i_peak:
+                    i_peak = i_ph
+                if row >= 0:
+                    trace[row, TR_PHASE + k] = i_ph
+                    trace[row, TR_PHASE + q + k] = u
+            psis[k] = psi
             modes[k] = mode
-            e_dc += u * i_mid * h
-            e_cu += r_s * i_ph * i_mid * h
-            t_e += lookup(t_table, j, w_th, i_ph, inv_d_i)
-            sum_i2 += i_ph * i_ph
-            if i_ph > i_peak:
-                i_peak = i_ph
-            if rec:
-                trace[n_rec, TR_PHASE + k] = i_ph
-                trace[n_rec, TR_PHASE + q + k] = u
-        if over:
-            n_over += 1
-        if rec:
-            trace[n_rec, TR_TIME] = time0 + n * dt
-            trace[n_rec, TR_THETA] = theta
-            trace[n_rec, TR_OMEGA] = omega_m
-            trace[n_rec, TR_V] = v
-            trace[n_rec, TR_T_E] = t_e
-            n_rec += 1
-        sum_t += t_e
-        sum_t2 += t_e * t_e
-        if t_e < t_min:
-            t_min = t_e
-        if t_e > t_max:
-            t_max = t_e
-        theta += omega_m * dt  # eq 15 at the held speed
-        if theta >= period:
-            theta -= period
-        elif theta < 0.0:
-            theta += period
-        blk_t += t_e
-        blk_n += 1
-        if blk_n < m_every and n < n_sub - 1:
-            continue
-
-        # mechanics over the block of blk_n sub-steps: eqs 9–11, 14, 1–6
-        h_m = blk_n * dt
-        t_bar = blk_t / blk_n
-        e_em += t_bar * omega_m * h_m
-        sum_v += v * blk_n
-        sum_omega += omega_m * blk_n
-        dist += v * h_m
+            cells[k, 0] = j_f
+            cells[k, 1] = kk_f
+            cells[k, 2] = kt_f
         blk_t = 0.0
-        blk_n = 0
+        for m in range(nb):
+            t_e = t_blk[m]
+            if over_blk[m]:
+                n_over += 1
+            row = row_blk[m]
+            if row >= 0:
+                trace[row, TR_TIME] = time0 + (n0 + m) * dt
+                trace[row, TR_THETA] = th_blk[m]
+                trace[row, TR_OMEGA] = omega_m
+                trace[row, TR_V] = v
+                trace[row, TR_T_E] = t_e
+            sum_t += t_e
+            sum_t2 += t_e * t_e
+            if t_e < t_min:
+                t_min = t_e
+            if t_e > t_max:
+                t_max = t_e
+            blk_t += t_e
+        n0 += nb
+
+        # mechanics over the block of nb sub-steps: eqs 9–11, 14, 1–6
+        h_m = nb * dt
+        t_bar = blk_t / nb
+        e_em += t_bar * omega_m * h_m
+        sum_v += v * nb
+        sum_omega += omega_m * nb
+        dist += v * h_m
         if hold:
             continue
         omega_l = gear_over_r * v
@@ -313,6 +365,8 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
         v = v_new
         twist += (omega_m - gear_over_r * v) * h_m
 
+    for k in range(q):
+        x[X_PSI + k] = psis[k]
     for k in range(q):
         x[X_PSI + q + k] = modes[k]
     x[X_THETA] = theta
