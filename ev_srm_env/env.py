@@ -27,7 +27,7 @@ ACTION_MODES = {"on_current": ("theta_on", "i_ref"),
 HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
                   "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
                   "offset_deg", "grade")
-REWARD_TERMS = ("i_rms", "ripple", "action_change")
+REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
 
 
@@ -98,15 +98,17 @@ class EVSRMEnv(gym.Env):
 
     ## Rewards
 
-    Per step r = −|v_ref − v|/v_scale − w_i·(i_rms/i_max)² − w_r·ripple/T_scale
-    − w_a·‖a − a_prev‖²/4. The weights come from ``reward_weights`` (keys ``i_rms``, ``ripple``,
-    ``action_change``; all 0 by default). With the default weights r ∈ [−(v_max + margin)/v_scale,
-    0]: about −2 at worst, 0 for perfect tracking. It is returned as a Python float.
+    Per step, with e = |v_ref − v|/v_scale, r = −e − w_e·e² − w_i·(i_rms/i_max)²
+    − w_r·ripple/T_scale − w_a·‖a − a_prev‖²/4. The weights come from ``reward_weights`` (keys
+    ``error_sq``, ``i_rms``, ``ripple``, ``action_change``; all 0 by default). ``error_sq``
+    weighs large errors more, as a speed RMSE does. With the default weights r ∈
+    [−(v_max + margin)/v_scale, 0]: about −2 at worst, 0 for perfect tracking. It is returned as
+    a Python float.
 
     A fault (see *Episode End*) ends the episode, and since every reward is ≤ 0 an agent could
     otherwise learn to end a bad episode early (SAC did, by driving backwards). The fault step
-    therefore also receives −(2 + w_i + w_r + w_a) for each step left in the episode, at most
-    200: at least the discounted worst case of carrying on, for any discount γ ≤ 0.995.
+    therefore also receives −(2 + 4·w_e + w_i + w_r + w_a) for each step left in the episode, at
+    most 200: at least the discounted worst case of carrying on, for any discount γ ≤ 0.995.
 
     ## Starting State
 
@@ -137,8 +139,8 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version (before its first release, the fault penalty of *Rewards* was
-      added).
+    * v0: initial version (before its first release, the fault penalty of *Rewards* and the
+      optional ``error_sq`` term, 0 by default, were added).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -265,6 +267,7 @@ class EVSRMEnv(gym.Env):
         k[L.K_W_I_RMS] = self.weights["i_rms"]
         k[L.K_W_RIPPLE] = self.weights["ripple"]
         k[L.K_W_CHANGE] = self.weights["action_change"]
+        k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
         k[L.K_OBS_LIMIT] = OBS_LIMIT
         return k
 

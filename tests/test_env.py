@@ -140,6 +140,20 @@ def test_reward_is_zero_while_tracking_a_standstill_and_each_weight_penalises(pa
         assert _first_reward(params, tables, -5.0, 6.0, **{term: 1.0}) < base - 1e-5, term
 
 
+def test_the_squared_error_term_adds_its_weight_times_the_squared_normalised_error(params,
+                                                                                   tables):
+    cruise = R.from_arrays([0, 1.0], [0.3, 0.3], name="cruise")
+    rewards = []
+    for w in (0.0, 2.0):
+        env = EVSRMEnv(scenario=cruise, params=params, tables=tables,
+                       reward_weights={"error_sq": w})
+        env.reset(seed=0)
+        rewards.append(env.step(env.physical_to_action(-5.0, 6.0))[1])
+    e = -rewards[0]  # |v_ref − v|/v_scale, the only term without weights
+    assert 0.3 < e < 0.6
+    assert rewards[1] == pytest.approx(-e - 2.0 * e * e, rel=1e-12)
+
+
 def test_overspeed_terminates_with_the_reason(params, tables):
     slow = R.from_arrays([0, 2.0], [0.05, 0.05], name="creep")
     env = EVSRMEnv(scenario=slow, control_dt=5e-3, params=params, tables=tables)

@@ -48,6 +48,7 @@ from .layout import (
     K_T_SCALE,
     K_V_SCALE,
     K_W_CHANGE,
+    K_W_ERROR_SQ,
     K_W_I_RMS,
     K_W_RIPPLE,
     S_F_LOAD,
@@ -153,7 +154,9 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     observe(x, y, sched, ep, prev, k, obs)
     v = x[X_V]
     v_ref = sched[min(step + 1, int(ep[E_MAX_STEPS])), S_V_REF]
-    reward = (-abs(v_ref - v) / k[K_V_SCALE] - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
+    err = abs(v_ref - v) / k[K_V_SCALE]
+    reward = (-err - k[K_W_ERROR_SQ] * err * err
+              - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
               - k[K_W_RIPPLE] * (y[Y_T_MAX] - y[Y_T_MIN]) / k[K_T_SCALE]
               - k[K_W_CHANGE] * change)
     fault = FAULT_NONE
@@ -164,7 +167,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     if fault != FAULT_NONE:
         # the worst step reward for each step left (at most FAULT_PENALTY_STEPS): ending an
         # episode by a fault must never pay, when every step's reward is ≤ 0
-        worst = 2.0 + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
+        worst = 2.0 + 4.0 * k[K_W_ERROR_SQ] + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
         left = min(ep[E_MAX_STEPS] - ep[E_STEP], FAULT_PENALTY_STEPS)
         reward -= worst * max(left, 1.0)
     return reward, fault, rows, finite

@@ -120,7 +120,8 @@ K_W_I_RMS = 12    # reward weight of (i_rms/i_max)²
 K_W_RIPPLE = 13   # reward weight of ripple/T_scale
 K_W_CHANGE = 14   # reward weight of ‖a − a_prev‖²/4
 K_OBS_LIMIT = 15  # observation clip (normalised units)
-N_CONTROL = 16
+K_W_ERROR_SQ = 16  # reward weight of ((v_ref − v)/v_scale)²
+N_CONTROL = 17
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
