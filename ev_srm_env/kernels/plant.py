@@ -112,6 +112,20 @@ from .magnetics import bilinear, current_affine, grid_cell
 from .vehicle import advance_velocity, road_load
 
 
+@njit(cache=True)
+def window_position(theta, shift, win_start, period):
+    """Phase angle θ_k = θ − shift and its distance past the window start, both in
+    [0, period) (rad), from the rotor angle ``theta`` in [0, period), the phase's ``shift``
+    (k·stroke, < period) and ``win_start`` (θ_on + offset, in [0, period))."""
+    th = theta - shift
+    if th < 0.0:
+        th += period
+    d = th - win_start
+    if d < 0.0:
+        d += period
+    return th, d
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every):
     """Advance the plant state ``x`` in place by ``n_sub`` sub-steps of ``dt`` (s).
@@ -240,12 +254,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
             psi = psis[k]
             shift = k * stroke
             if psi <= 0.0:
-                d = th_blk[0] - shift
-                if d < 0.0:
-                    d += period
-                d -= win_start
-                if d < 0.0:
-                    d += period
+                _, d = window_position(th_blk[0], shift, win_start, period)
                 if d >= width + sweep and d <= period - sweep:
                     # no flux and no window in the block: idle throughout
                     modes[k] = MODE_IDLE
@@ -263,12 +272,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
             kk = np.uint64(kk_f)
             kt = np.uint64(kt_f)
             for m in range(nb):
-                th = th_blk[m] - shift
-                if th < 0.0:
-                    th += period
-                d = th - win_start
-                if d < 0.0:
-                    d += period
+                th, d = window_position(th_blk[m], shift, win_start, period)
                 in_win = d < width
                 row = row_blk[m]
                 if psi <= 0.0 and not in_win:
