@@ -162,8 +162,6 @@ def against(rev: str, n: int, repeats: int) -> dict[str, float]:
                 "from ev_srm_env.plant import Plant; p = Plant(); p.step(0.0175, 0.28, 6.0, 10); "
                 f"print(json.dumps(b.kernel_ns(p, {n}, {repeats})))")
         env = dict(os.environ, PYTHONPATH=tmp, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"))
-        subprocess.run([sys.executable, "-c", "import ev_srm_env.plant"], env=env, check=True,
-                       cwd=tmp)  # compile into the cache first
         out = subprocess.run([sys.executable, "-c", code, str(ROOT / "scripts")], env=env,
                              capture_output=True, text=True, check=True, cwd=tmp)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -248,7 +246,8 @@ def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
             else DummyVecEnv([lambda: gym.make("EVSRM-v0")] * n))
     timed = Timed(base)
     norm = normalize_kwargs(hp)
-    venv = VecNormalize(timed, gamma=float(hp.get("gamma", 0.99)), **norm) if norm else timed
+    venv = (timed if norm is None
+            else VecNormalize(timed, gamma=float(hp.get("gamma", 0.99)), **norm))
     kwargs = algo_kwargs(hp, venv.action_space.shape[0])
     if "learning_starts" in kwargs:
         kwargs["learning_starts"] = 200

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ev_srm_env import magnetics as M
-from ev_srm_env.kernels.magnetics import lookup
+from ev_srm_env.kernels.magnetics import bilinear, grid_cell
 from ev_srm_env.params import PRESETS, get_preset
 
 
@@ -18,6 +18,13 @@ def _exact_current(theta, psi, motor):
         g = M.flux_linkage(theta, i, motor) - psi
         i -= g / (motor.l_q + f * ((motor.l_sat - motor.l_q) + k1 * k2 * np.exp(-k2 * i)))
     return i
+
+
+def lookup(table, x_row, x_col):
+    """The plant's bilinear look-up (its grid_cell and bilinear) at grid coordinates, uncached."""
+    j, j_f = grid_cell(x_row, np.uint64(0), 0.0, table.shape[0] - 2)
+    k, k_f = grid_cell(x_col, np.uint64(0), 0.0, table.shape[1] - 2)
+    return bilinear(table, j, x_row - j_f, k, x_col - k_f)
 
 
 def _table_at(table, tables, theta, y, inv_dy):

@@ -57,11 +57,3 @@ def current_affine(i_table, j, w_row, k, k_f, inv_d_psi):
     slope = v1 - v0
     return v0 - slope * k_f, slope * inv_d_psi
 
-
-@njit(cache=True)
-def lookup(table, x_row, x_col):
-    """Bilinear value of ``table`` at the grid coordinates ``x_row`` (angle over Δθ, in
-    [0, rows − 1]) and ``x_col`` ≥ 0 (flux over Δψ or current over Δi), without a cached cell."""
-    j, j_f = grid_cell(x_row, np.uint64(0), 0.0, table.shape[0] - 2)
-    k, k_f = grid_cell(x_col, np.uint64(0), 0.0, table.shape[1] - 2)
-    return bilinear(table, j, x_row - j_f, k, x_col - k_f)
