@@ -182,8 +182,7 @@ class _SpeedPIPolicy:
                            bottom, top)
         torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral, bottom, top))
         theta_on, i_ref = self.command(torque, omega)
-        actions = np.stack([self.env.physical_to_action(float(a), float(i))
-                            for a, i in zip(theta_on, i_ref, strict=True)])
+        actions = self.env.physical_to_action(theta_on, i_ref)
         self._integral = integral
         return (actions[0] if single else actions), integral.copy()
 

@@ -26,6 +26,7 @@ import numpy as np
 import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
 
 from .baselines import FixedAnglePolicy, LookupTablePolicy
+from .residual import Residual, augment, compose
 
 BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
 """The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""
@@ -66,7 +67,9 @@ def make_env(policy: str | type | None = None, scenario: str = "paper_cycle",
 class SB3Policy:
     """A saved SB3 model with the ``VecNormalize`` statistics (``vecnormalize.pkl``) and env
     arguments (``env_kwargs.json``) saved beside it (if any), as a policy on raw observations.
-    ``algo`` is the SB3 class name; by default the model file tells PPO, SAC and TD3 apart."""
+    With ``residual.json`` beside it the model is a residual agent: its actions correct a base
+    controller's (:mod:`agents.residual`). ``algo`` is the SB3 class name; by default the model
+    file tells PPO, SAC and TD3 apart."""
 
     def __init__(self, path: str | os.PathLike, algo: str | None = None,
                  vecnormalize: str | os.PathLike | None = None):
@@ -98,13 +101,32 @@ class SB3Policy:
         if stats.is_file():
             with open(stats, "rb") as f:
                 self.normalizer = pickle.load(f)  # SB3's own format (a pickled VecNormalize)
+        self.residual = Residual.load(path.parent)
+        """The base controller and scale of a residual agent (``residual.json`` beside the
+        model, :mod:`agents.residual`), or None."""
+        self.base = None
+        if self.residual is not None:  # the base reads the nominal parameters of these env args
+            self.base = self.residual.policy(gym.make("EVSRM-v0", **self.env_kwargs))
+
+    def reset(self) -> None:
+        """Start an episode: clears a residual agent's base controller (its PI integrator)."""
+        if self.base is not None:
+            self.base.reset()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's signature, on raw observations. For a residual agent ``state`` is its base
+        controller's (the PI integrators), and the action is the composed one."""
         obs = np.asarray(observation, dtype=np.float32)
+        if self.base is not None:
+            base_action, state = self.base.predict(obs, state, episode_start)
+            obs = augment(obs, base_action)
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
-        return self.model.predict(obs, state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
+        if self.base is None:
+            return self.model.predict(obs, state=state, episode_start=episode_start,
+                                      deterministic=deterministic)
+        correction, _ = self.model.predict(obs, deterministic=deterministic)
+        return compose(base_action, correction, self.residual.scale), state
 
 
 def make_policy(spec, env: gym.Env):

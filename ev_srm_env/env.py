@@ -290,23 +290,29 @@ class EVSRMEnv(gym.Env):
         to_physical(self._k, np.clip(self._check_action(action), -1.0, 1.0), phys)
         return PhysicalAction(*phys.tolist())
 
-    def physical_to_action(self, theta_on_deg: float, i_ref: float,
-                           theta_off_deg: float | None = None) -> np.ndarray:
+    def physical_to_action(self, theta_on_deg, i_ref, theta_off_deg=None) -> np.ndarray:
         """Normalised action (float32) of θ_on (deg), i_ref (A) and, in ``on_off_current``
-        mode, θ_off (deg); clipped into the space."""
-        values = [theta_on_deg, i_ref] + ([] if theta_off_deg is None else [theta_off_deg])
-        if not all(math.isfinite(x) for x in values):
-            raise ValueError(f"physical_to_action needs finite values, got {values}")
+        mode, θ_off (deg); clipped into the space. Scalars give one action of shape (n_act,);
+        arrays of shape (n,) give n actions, shape (n, n_act)."""
         if (theta_off_deg is None) != (self.n_act == 2):
             raise ValueError("theta_off_deg is an action (required) only in 'on_off_current' "
                              "mode")
+        values = [theta_on_deg, i_ref] + ([] if theta_off_deg is None else [theta_off_deg])
+        try:
+            values = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in values))
+        except ValueError:
+            raise ValueError(f"physical_to_action needs values of one shape, got "
+                             f"{[np.shape(x) for x in values]}") from None
+        if values[0].ndim > 1 or not all(np.isfinite(x).all() for x in values):
+            raise ValueError(f"physical_to_action needs finite scalars or 1-D arrays, got "
+                             f"{[x.tolist() for x in values]}")
         lo, hi = self.theta_on_range
-        a = [2 * (theta_on_deg - lo) / (hi - lo) - 1]
+        a = [2 * (values[0] - lo) / (hi - lo) - 1]
         if theta_off_deg is not None:
             off_lo, off_hi = self.theta_off_range
-            a.append(2 * (theta_off_deg - off_lo) / (off_hi - off_lo) - 1)
-        a.append(i_ref / self.i_max if self.braking else 2 * i_ref / self.i_max - 1)
-        return np.clip(np.array(a), -1, 1).astype(np.float32)
+            a.append(2 * (values[2] - off_lo) / (off_hi - off_lo) - 1)
+        a.append(values[1] / self.i_max if self.braking else 2 * values[1] / self.i_max - 1)
+        return np.clip(np.stack(a, axis=-1), -1, 1).astype(np.float32)
 
     def _check_action(self, action) -> np.ndarray:
         """The action as a float64 array, checked for shape and finiteness (the control step

@@ -2,7 +2,8 @@
 
     python scripts/ship_agent.py runs/EVSRM-v0__ppo__0
 
-Copies ``best/best_model.zip`` with its ``vecnormalize.pkl`` and ``env_kwargs.json``, and writes
+Copies ``best/best_model.zip`` with its ``vecnormalize.pkl``, ``env_kwargs.json`` and, for a
+residual agent, ``residual.json``, and writes
 ``training.json``: the algorithm, the steps and wall time of the training, the step of the best
 evaluation, the domain randomisation and the command that trained it.
 """
@@ -17,6 +18,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from agents.residual import FILE_NAME, Residual
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,6 +45,11 @@ def main(argv=None) -> int:
     shutil.copy(args.run / "best" / "best_model.zip", args.out / "model.zip")
     for name in ("vecnormalize.pkl", "env_kwargs.json"):
         shutil.copy(args.run / "best" / name, args.out / name)
+    residual = Residual.load(args.run / "best")
+    if residual is not None:
+        residual.save(args.out)
+    else:  # a plain agent replacing a residual one
+        (args.out / FILE_NAME).unlink(missing_ok=True)
     training = {"algo": saved["args"]["algo"], "timesteps": timing["timesteps"],
                 "minutes": round(timing["seconds"] / 60, 1),
                 "best_at_step": int(evals["timesteps"][best]),

@@ -8,12 +8,14 @@ env id). Training envs: the ``random`` scenario with the domain randomisation of
 ``--randomize``, seeded, under ``VecMonitor``. With ``n_envs`` > 1 they step in one compiled
 call (the batched env; ``--no-batched`` for DummyVecEnv), spread over numba's threads
 (``--no-parallel`` for one; ``python scripts/benchmark.py`` measures both).
-``VecNormalize`` wraps them when the file asks for it. The evaluation callback runs held-out
+``--residual lut`` trains a correction of the paper's look-up-table controller instead of an
+agent acting alone (``agents/residual.py``). ``VecNormalize`` wraps them when the file asks for
+it. The evaluation callback runs held-out
 scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
 ``runs/EVSRM-v0__<algo>__<seed>/``:
 
-* ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it: the
-  best on the held-out scenarios;
+* ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it (and
+  ``residual.json`` for a residual agent, ``--residual``): the best on the held-out scenarios;
 * ``final/model.zip``, with the same two files;
 * ``checkpoints/`` (with their normalisation statistics), ``eval/evaluations.npz``;
 * ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
@@ -69,6 +71,11 @@ class Args:
         "help": "spread the batched env's vehicles over numba's threads (rollouts and updates "
                 "alternate, so the rollouts may use every core)"})
     progress_bar: bool = field(default=True, metadata={"help": "SB3's progress bar"})
+    residual: str = field(default="", metadata={
+        "help": "a baseline ('lut' or 'fixed') whose actions the agent learns to correct "
+                "(residual RL, agents/residual.py); '' for an agent acting alone"})
+    residual_scale: float = field(default=1.0, metadata={
+        "help": "the correction's span, in normalised action units per unit of action"})
 
 
 def parse_args(argv=None) -> Args:
@@ -79,11 +86,19 @@ def parse_args(argv=None) -> Args:
             ap.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
                             help=f.metadata["help"])
         else:
-            kind = {"int": int, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
+            name = f.type if isinstance(f.type, str) else f.type.__name__
+            kind = {"int": int, "str": str, "float": float}[name]
             ap.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])
     args = Args(**vars(ap.parse_args(argv)))
     if args.algo not in ALGOS:
         raise SystemExit(f"--algo must be one of {ALGOS}, got {args.algo!r}")
+    if args.residual:
+        from agents.residual import Residual
+
+        try:
+            Residual(args.residual, args.residual_scale)
+        except ValueError as err:
+            raise SystemExit(f"--residual/--residual-scale: {err}") from None
     return args
 
 
@@ -163,6 +178,7 @@ def train(args: Args) -> Path:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
+    from agents.residual import Residual, ResidualVecEnv
     from agents.vec_env import EVSRMVecEnv
 
     torch.set_num_threads(args.threads)
@@ -187,6 +203,11 @@ def train(args: Args) -> Path:
     eval_env = VecMonitor(DummyVecEnv([lambda s=s: gym.make(ENV_ID, scenario=s, **env_kwargs)
                                        for s in scenarios]))
     eval_env.seed(10_000 + args.seed)  # seeds never used in training
+    residual = Residual(args.residual, args.residual_scale) if args.residual else None
+    if residual is not None:  # below VecNormalize: the base controller reads raw observations
+        base_env = gym.make(ENV_ID, **env_kwargs)
+        venv = ResidualVecEnv(venv, residual, base_env)
+        eval_env = ResidualVecEnv(eval_env, residual, base_env)
     if normalize is not None:
         gamma = float(hp.get("gamma", 0.99))
         venv = VecNormalize(venv, gamma=gamma, **normalize)
@@ -204,6 +225,8 @@ def train(args: Args) -> Path:
         if isinstance(venv, VecNormalize):
             venv.save(str(folder / "vecnormalize.pkl"))
         (folder / "env_kwargs.json").write_text(json.dumps(env_kwargs, indent=2))
+        if residual is not None:
+            residual.save(folder)
 
     class SaveNormalizer(BaseCallback):
         """Saves the best model's normalisation statistics and env arguments beside it."""

@@ -79,6 +79,16 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
     assert np.array_equal(env.step([5.0, -9.0])[0], twin.step([1.0, -1.0])[0])
     assert env.action_to_physical([-1.0, 1.0]) == (-15.0, 25.0, 6.0)
     assert np.allclose(env.physical_to_action(-15.0, 6.0), [-1.0, 1.0])
+    # arrays convert row by row, as the scalars do
+    on, i = np.array([-15.0, -2.5, 10.0, 30.0]), np.array([6.0, 0.0, 3.0, 9.0])
+    rows = env.physical_to_action(on, i)
+    assert rows.shape == (4, 2) and rows.dtype == np.float32
+    assert np.array_equal(rows, np.stack([env.physical_to_action(a, b)
+                                          for a, b in zip(on, i, strict=True)]))
+    with pytest.raises(ValueError, match="one shape"):
+        env.physical_to_action(on, i[:2])
+    with pytest.raises(ValueError, match="finite"):
+        env.physical_to_action(on, np.array([1.0, np.nan, 0.0, 0.0]))
 
 
 @pytest.mark.parametrize("kwargs, match", [

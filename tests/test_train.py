@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from agents.evaluate import SB3Policy, evaluate
+from agents.residual import Residual
 from ev_srm_env.reference import from_arrays
 
 pytestmark = pytest.mark.slow
@@ -27,6 +28,8 @@ def _train_module():
     ("ppo", ["--n-envs", "2", "--hyperparams",
              '{"n_steps": 512, "batch_size": 256, "n_epochs": 2}']),
     ("sac", ["--hyperparams", '{"learning_starts": 500, "train_freq": 4, "gradient_steps": 1}']),
+    ("ppo", ["--n-envs", "2", "--residual", "lut", "--residual-scale", "0.5", "--hyperparams",
+             '{"n_steps": 256, "batch_size": 256, "n_epochs": 1}']),
 ])
 def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
     train = _train_module()
@@ -43,16 +46,21 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
         policy = SB3Policy(model)
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
         assert policy.env_kwargs == {"episode_s": 2.0}
+        # a residual agent observes its base's action too, and reloads with its base
+        assert policy.residual == (Residual("lut", 0.5) if "--residual" in extra else None)
+        assert policy.model.observation_space.shape == ((15,) if policy.residual else (13,))
     # the reloaded final model acts as the trained one did, through the harness
     metrics, records = evaluate(str(run / "final" / "model.zip"),
                                 from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
     assert records[0]["v"].size == 100 and np.isfinite(metrics["rmse"])
 
 
-def test_bad_arguments_are_refused():
+@pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
+                                  ["--residual", "lut", "--residual-scale", "-1"]])
+def test_bad_arguments_are_refused(argv):
     train = _train_module()
     with pytest.raises(SystemExit):
-        train.parse_args(["--algo", "dqn"])
+        train.parse_args(argv)
 
 
 def test_rl_zoo_linear_schedules_fall_from_their_start_to_zero():
