@@ -157,8 +157,17 @@ class _SpeedPIPolicy:
         integrators (N·m) returned by the previous call, or ``None`` to use the policy's own;
         ``episode_start`` flags the envs whose integrator restarts. Returns ``(action, state)``.
         The policy is deterministic (``deterministic`` is accepted for the signature)."""
+        single = np.ndim(observation) == 1
+        torque, omega, integral = self.speed_loop(observation, state, episode_start)
+        actions = self.torque_action(torque, omega)
+        return (actions[0] if single else actions), integral
+
+    def speed_loop(self, observation, state=None, episode_start=None):
+        """The PI speed loop alone: the torque commands (N·m, within :meth:`torque_limits`),
+        motor speeds ω_m (rad/s) and integrators (N·m) of ``observation``, shape (obs,) or
+        (n_envs, obs), as arrays of shape (n_envs,). ``state`` and ``episode_start`` as in
+        :meth:`predict`."""
         obs = np.asarray(observation, dtype=float)
-        single = obs.ndim == 1
         obs = np.atleast_2d(obs)
         if obs.ndim != 2 or obs.shape[1] != len(self.env.obs_fields):
             raise ValueError(f"observation must have shape ({len(self.env.obs_fields)},) or "
@@ -181,10 +190,17 @@ class _SpeedPIPolicy:
         integral = np.clip(np.where(frozen, integral, integral + self.ki * self.ts * error),
                            bottom, top)
         torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral, bottom, top))
-        theta_on, i_ref = self.command(torque, omega)
-        actions = self.env.physical_to_action(theta_on, i_ref)
         self._integral = integral
-        return (actions[0] if single else actions), integral.copy()
+        return torque, omega, integral.copy()
+
+    def torque_action(self, torque, omega_m) -> np.ndarray:
+        """The env's actions, shape (n, 2), that serve torque commands (N·m, clipped to
+        :meth:`torque_limits`) at motor speeds ω_m (rad/s), arrays of shape (n,): θ_on and
+        i_ref from the tables (:meth:`command`)."""
+        omega_m = np.asarray(omega_m, dtype=float)
+        bottom, top = self.torque_limits(omega_m)
+        theta_on, i_ref = self.command(np.clip(torque, bottom, top), omega_m)
+        return self.env.physical_to_action(theta_on, i_ref)
 
     def __call__(self, observation):
         """The action alone (for harnesses that take a callable)."""

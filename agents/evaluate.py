@@ -26,7 +26,7 @@ import numpy as np
 import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
 
 from .baselines import FixedAnglePolicy, LookupTablePolicy
-from .residual import Residual, augment, compose
+from .residual import Residual, ResidualController
 
 BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
 """The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""
@@ -104,29 +104,29 @@ class SB3Policy:
         self.residual = Residual.load(path.parent)
         """The base controller and scale of a residual agent (``residual.json`` beside the
         model, :mod:`agents.residual`), or None."""
-        self.base = None
+        self.controller = None
         if self.residual is not None:  # the base reads the nominal parameters of these env args
-            self.base = self.residual.policy(gym.make("EVSRM-v0", **self.env_kwargs))
+            self.controller = ResidualController(self.residual,
+                                                 gym.make("EVSRM-v0", **self.env_kwargs))
 
     def reset(self) -> None:
         """Start an episode: clears a residual agent's base controller (its PI integrator)."""
-        if self.base is not None:
-            self.base.reset()
+        if self.controller is not None:
+            self.controller.reset()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's signature, on raw observations. For a residual agent ``state`` is its base
         controller's (the PI integrators), and the action is the composed one."""
         obs = np.asarray(observation, dtype=np.float32)
-        if self.base is not None:
-            base_action, state = self.base.predict(obs, state, episode_start)
-            obs = augment(obs, base_action)
+        if self.controller is not None:
+            obs, context, state = self.controller.observe(obs, state, episode_start)
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
-        if self.base is None:
+        if self.controller is None:
             return self.model.predict(obs, state=state, episode_start=episode_start,
                                       deterministic=deterministic)
         correction, _ = self.model.predict(obs, deterministic=deterministic)
-        return compose(base_action, correction, self.residual.scale), state
+        return self.controller.act(context, correction), state
 
 
 def make_policy(spec, env: gym.Env):

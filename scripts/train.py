@@ -75,7 +75,11 @@ class Args:
         "help": "a baseline ('lut' or 'fixed') whose actions the agent learns to correct "
                 "(residual RL, agents/residual.py); '' for an agent acting alone"})
     residual_scale: float = field(default=1.0, metadata={
-        "help": "the correction's span, in normalised action units per unit of action"})
+        "help": "the correction's span per unit of action: normalised action units, or the "
+                "tables' largest torque with --residual-space torque"})
+    residual_space: str = field(default="action", metadata={
+        "help": "where the correction acts: 'action' (θ_on and i_ref) or 'torque' (the base's "
+                "torque command, served by its tables)"})
 
 
 def parse_args(argv=None) -> Args:
@@ -96,9 +100,9 @@ def parse_args(argv=None) -> Args:
         from agents.residual import Residual
 
         try:
-            Residual(args.residual, args.residual_scale)
+            Residual(args.residual, args.residual_scale, args.residual_space)
         except ValueError as err:
-            raise SystemExit(f"--residual/--residual-scale: {err}") from None
+            raise SystemExit(f"--residual, --residual-scale, --residual-space: {err}") from None
     return args
 
 
@@ -203,7 +207,8 @@ def train(args: Args) -> Path:
     eval_env = VecMonitor(DummyVecEnv([lambda s=s: gym.make(ENV_ID, scenario=s, **env_kwargs)
                                        for s in scenarios]))
     eval_env.seed(10_000 + args.seed)  # seeds never used in training
-    residual = Residual(args.residual, args.residual_scale) if args.residual else None
+    residual = (Residual(args.residual, args.residual_scale, args.residual_space)
+                if args.residual else None)
     if residual is not None:  # below VecNormalize: the base controller reads raw observations
         base_env = gym.make(ENV_ID, **env_kwargs)
         venv = ResidualVecEnv(venv, residual, base_env)

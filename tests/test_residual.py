@@ -26,7 +26,8 @@ def test_the_composed_action_is_the_clipped_sum():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(base="pid"), "base"), (dict(scale=0.0), "scale"), (dict(scale=float("nan")), "scale")])
+    (dict(base="pid"), "base"), (dict(scale=0.0), "scale"), (dict(scale=float("nan")), "scale"),
+    (dict(space="angles"), "space")])
 def test_bad_specs_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Residual(**kwargs)
@@ -34,37 +35,53 @@ def test_bad_specs_are_refused(kwargs, match):
 
 def test_a_saved_spec_round_trips_and_unknown_keys_are_refused(tmp_path):
     assert Residual.load(tmp_path) is None
-    Residual("lut", 0.5).save(tmp_path)
-    assert Residual.load(tmp_path) == Residual("lut", 0.5)
+    Residual("lut", 0.5, "torque").save(tmp_path)
+    assert Residual.load(tmp_path) == Residual("lut", 0.5, "torque")
     (tmp_path / FILE_NAME).write_text(json.dumps({"base": "lut", "gain": 2}))
     with pytest.raises(ValueError, match="gain"):
         Residual.load(tmp_path)
 
 
+def _by_hand(base, space, obs, state, scale):
+    """The residual rule written out for one env: (agent observation, action of a correction)."""
+    if space == "action":
+        action, state = base.predict(obs, state)
+        return augment(obs, action), (lambda d: compose(action, d, scale)), state
+    torque, omega, state = base.speed_loop(obs, state)
+    t_max = np.max(base.motoring.torque)
+    return (augment(obs, torque / t_max),
+            lambda d: base.torque_action(torque + scale * t_max * np.clip(d[:1], -1, 1),
+                                         omega)[0], state)
+
+
 @pytest.mark.slow
-def test_the_training_wrapper_drives_its_envs_as_base_plus_correction():
+@pytest.mark.parametrize("space", ["action", "torque"])
+def test_the_training_wrapper_drives_its_envs_as_base_plus_correction(space):
     """The wrapper against a hand-written loop over a single env with the same seed: the
     observations, rewards, episode end and terminal observation agree to the bit."""
     venv = DummyVecEnv([lambda: gym.make("EVSRM-v0", **KWARGS)])
     venv.seed(5)
-    wrapped = ResidualVecEnv(venv, Residual("lut", 0.7), gym.make("EVSRM-v0", **KWARGS))
-    assert wrapped.observation_space.shape == (15,)
+    spec = Residual("lut", 0.7, space)
+    wrapped = ResidualVecEnv(venv, spec, gym.make("EVSRM-v0", **KWARGS))
+    n_act = 2 if space == "action" else 1
+    assert wrapped.observation_space.shape == (13 + n_act,)
+    assert wrapped.action_space.shape == (n_act,)
     env = gym.make("EVSRM-v0", **KWARGS)
     base = LookupTablePolicy(env)
     obs, _ = env.reset(seed=5)
     got = wrapped.reset()
-    corrections = np.random.default_rng(0).uniform(-1, 1, (260, 1, 2)).astype(np.float32)
+    corrections = np.random.default_rng(0).uniform(-1.2, 1.2, (260, 1, n_act))
     state, ends = None, 0
-    for delta in corrections:
-        action, state = base.predict(obs, state)
-        np.testing.assert_array_equal(got[0], augment(obs, action))
+    for delta in corrections.astype(np.float32):
+        agent_obs, action_of, state = _by_hand(base, space, obs, state, 0.7)
+        np.testing.assert_array_equal(got[0], agent_obs)
         got, reward, done, infos = wrapped.step(delta)
-        obs, r, terminated, truncated, _ = env.step(compose(action, delta[0], 0.7))
+        obs, r, terminated, truncated, _ = env.step(action_of(delta[0]))
         assert reward[0] == np.float32(r) and done[0] == (terminated or truncated)
-        if done[0]:  # the episode's last observation, augmented with the base's next action
+        if done[0]:  # the episode's last observation, augmented with the base's next proposal
             ends += 1
-            last, _ = base.predict(obs, state)
-            np.testing.assert_array_equal(infos[0]["terminal_observation"], augment(obs, last))
+            last = _by_hand(base, space, obs, state, 0.7)[0]
+            np.testing.assert_array_equal(infos[0]["terminal_observation"], last)
             obs, _ = env.reset()
             state = None
             base.reset()
@@ -72,23 +89,24 @@ def test_the_training_wrapper_drives_its_envs_as_base_plus_correction():
 
 
 @pytest.mark.slow
-def test_a_residual_agent_with_zero_correction_drives_as_its_base(tmp_path):
+@pytest.mark.parametrize("space", ["action", "torque"])
+def test_a_residual_agent_with_zero_correction_drives_as_its_base(tmp_path, space):
     import stable_baselines3 as sb3
     import torch
 
     kwargs = {"braking": True}
     env = gym.make("EVSRM-v0", **kwargs)
-    venv = ResidualVecEnv(DummyVecEnv([lambda: gym.make("EVSRM-v0", **kwargs)]), Residual(),
-                          env)
+    spec = Residual(space=space)
+    venv = ResidualVecEnv(DummyVecEnv([lambda: gym.make("EVSRM-v0", **kwargs)]), spec, env)
     model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", seed=0)
     with torch.no_grad():  # the mean action is 0 everywhere
         model.policy.action_net.weight.zero_()
         model.policy.action_net.bias.zero_()
     model.save(tmp_path / "model.zip")
     (tmp_path / "env_kwargs.json").write_text(json.dumps(kwargs))
-    Residual().save(tmp_path)
+    spec.save(tmp_path)
     policy = SB3Policy(tmp_path / "model.zip")
-    assert policy.residual == Residual() and policy.normalizer is None
+    assert policy.residual == spec and policy.normalizer is None
     agent, records = evaluate(policy, "paper_cycle", seeds=(1,))
     lut, lut_records = evaluate("lut", "paper_cycle", seeds=(1,))
     for key in ("v", "i_ref", "theta_on_deg", "e_cu"):

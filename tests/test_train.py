@@ -28,7 +28,8 @@ def _train_module():
     ("ppo", ["--n-envs", "2", "--hyperparams",
              '{"n_steps": 512, "batch_size": 256, "n_epochs": 2}']),
     ("sac", ["--hyperparams", '{"learning_starts": 500, "train_freq": 4, "gradient_steps": 1}']),
-    ("ppo", ["--n-envs", "2", "--residual", "lut", "--residual-scale", "0.5", "--hyperparams",
+    ("ppo", ["--n-envs", "2", "--residual", "lut", "--residual-scale", "0.5",
+             "--residual-space", "torque", "--hyperparams",
              '{"n_steps": 256, "batch_size": 256, "n_epochs": 1}']),
 ])
 def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
@@ -47,8 +48,9 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
         assert policy.env_kwargs == {"episode_s": 2.0}
         # a residual agent observes its base's action too, and reloads with its base
-        assert policy.residual == (Residual("lut", 0.5) if "--residual" in extra else None)
-        assert policy.model.observation_space.shape == ((15,) if policy.residual else (13,))
+        assert policy.residual == (Residual("lut", 0.5, "torque") if "--residual" in extra
+                                   else None)
+        assert policy.model.observation_space.shape == ((14,) if policy.residual else (13,))
     # the reloaded final model acts as the trained one did, through the harness
     metrics, records = evaluate(str(run / "final" / "model.zip"),
                                 from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
@@ -56,7 +58,8 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
 
 
 @pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
-                                  ["--residual", "lut", "--residual-scale", "-1"]])
+                                  ["--residual", "lut", "--residual-scale", "-1"],
+                                  ["--residual", "lut", "--residual-space", "angles"]])
 def test_bad_arguments_are_refused(argv):
     train = _train_module()
     with pytest.raises(SystemExit):
