@@ -16,12 +16,16 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _train_module():
-    spec = importlib.util.spec_from_file_location("train", ROOT / "scripts" / "train.py")
+def _script(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
-    sys.modules["train"] = module  # dataclasses resolve annotations through sys.modules
+    sys.modules[name] = module  # dataclasses resolve annotations through sys.modules
     spec.loader.exec_module(module)
     return module
+
+
+def _train_module():
+    return _script("train")
 
 
 @pytest.mark.parametrize("algo, extra", [
@@ -55,6 +59,15 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
     metrics, records = evaluate(str(run / "final" / "model.zip"),
                                 from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
     assert records[0]["v"].size == 100 and np.isfinite(metrics["rmse"])
+    # shipped, it is the same policy; a plain agent shipped over a residual one drops its base
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    Residual("fixed").save(shipped)
+    assert _script("ship_agent").main([str(run), "--out", str(shipped)]) == 0
+    training = json.loads((shipped / "training.json").read_text())
+    assert training["algo"] == algo and training["command"].startswith("python scripts/train.py")
+    policy = SB3Policy(shipped / "model.zip")
+    assert policy.residual == SB3Policy(run / "best" / "best_model.zip").residual
 
 
 @pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
