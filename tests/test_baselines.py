@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from agents.baselines import FixedAnglePolicy, LookupTablePolicy
-from agents.evaluate import make_env, make_policy, run_episode
+from agents.evaluate import episode_metrics, make_env, make_policy, run_episode
 from ev_srm_env import Plant
 from ev_srm_env.reference import from_arrays
 from ev_srm_env.steady_state import (
@@ -181,3 +181,31 @@ def test_sb3_evaluate_policy_takes_a_baseline(shipped):
     env = Monitor(make_env("fixed", from_arrays([0, 0.05], [0.0, 0.0])))
     mean, _ = evaluate_policy(FixedAnglePolicy(env, shipped), env, n_eval_episodes=1)
     assert mean == 0.0  # at rest, tracking a standstill: the reward is 0 every step
+
+
+def test_preview_leans_the_setpoint_towards_the_reference_ahead(shipped):
+    env = make_env("lut", "paper_cycle")
+    names = env.unwrapped.obs_fields
+    obs, _ = env.reset(seed=0)
+    obs = obs.copy()
+    obs[names.index("v_ref")], obs[names.index("preview_1")] = 0.0, 0.5
+    plain, _ = LookupTablePolicy(env, shipped).predict(obs)
+    ahead, _ = LookupTablePolicy(env, shipped, preview=0.3).predict(obs)
+    # the plain controller sees no error; with preview, 0.3 × 0.5 of v_scale of it
+    assert env.unwrapped.action_to_physical(plain).i_ref == 0.0
+    assert env.unwrapped.action_to_physical(ahead).i_ref > 1.0
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="preview"):
+            LookupTablePolicy(env, shipped, preview=bad)
+
+
+@pytest.mark.slow
+def test_preview_cuts_the_paper_cycle_error_at_no_more_copper_loss(shipped):
+    """The docstring's figure: w = 0.3 cuts the RMSE by about 28 % with about 4 % less copper
+    loss on the paper's cycle (seed 0)."""
+    env = make_env("lut", "paper_cycle")
+    plain = episode_metrics(run_episode(env, LookupTablePolicy(env, shipped), seed=0))
+    ahead = episode_metrics(run_episode(env, LookupTablePolicy(env, shipped, preview=0.3),
+                                        seed=0))
+    assert ahead["rmse"] == pytest.approx(0.72 * plain["rmse"], rel=0.05)
+    assert ahead["e_cu"] < plain["e_cu"]
