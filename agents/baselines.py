@@ -209,7 +209,10 @@ class _SpeedPIPolicy:
         """The env's actions, shape (n, 2), that serve torque commands (N·m, clipped to
         :meth:`torque_limits`) at motor speeds ω_m (rad/s), arrays of shape (n,): θ_on and
         i_ref from the tables (:meth:`command`)."""
-        omega_m = np.asarray(omega_m, dtype=float)
+        torque, omega_m = np.asarray(torque, dtype=float), np.asarray(omega_m, dtype=float)
+        if torque.ndim != 1 or torque.shape != omega_m.shape:
+            raise ValueError(f"torque and omega_m must be 1-D arrays of one shape, got "
+                             f"{torque.shape} and {omega_m.shape}")
         bottom, top = self.torque_limits(omega_m)
         theta_on, i_ref = self.command(np.clip(torque, bottom, top), omega_m)
         return self.env.physical_to_action(theta_on, i_ref)
@@ -266,3 +269,7 @@ class LookupTablePolicy(_SpeedPIPolicy):
         super().__init__(env, tables.lut,
                          select_turn_on(_negated(tables.proposed_brake), tables.lut.torque_cmd),
                          BRAKE_THETA_ON_DEG, omega_n, zeta, preview)
+
+
+BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
+"""The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""

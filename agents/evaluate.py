@@ -25,11 +25,9 @@ import numpy as np
 
 import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
 
-from .baselines import FixedAnglePolicy, LookupTablePolicy
+from .baselines import BASELINES
 from .residual import Residual, ResidualController
 
-BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
-"""The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""
 SHIPPED_AGENT = Path(__file__).parent / "trained" / "EVSRM-v0" / "model.zip"
 """The trained agent shipped with the project (``"agent"`` in :func:`make_policy`); its
 ``training.json`` says how it was trained."""
@@ -102,12 +100,23 @@ class SB3Policy:
             with open(stats, "rb") as f:
                 self.normalizer = pickle.load(f)  # SB3's own format (a pickled VecNormalize)
         self.residual = Residual.load(path.parent)
-        """The base controller and scale of a residual agent (``residual.json`` beside the
-        model, :mod:`agents.residual`), or None."""
+        """The base controller, scale and space of a residual agent (``residual.json`` beside
+        the model, :mod:`agents.residual`), or None."""
         self.controller = None
-        if self.residual is not None:  # the base reads the nominal parameters of these env args
-            self.controller = ResidualController(self.residual,
-                                                 gym.make("EVSRM-v0", **self.env_kwargs))
+        env = gym.make("EVSRM-v0", **self.env_kwargs)
+        try:
+            if self.residual is not None:  # the base reads the nominal parameters of the args
+                self.controller = ResidualController(self.residual, env.unwrapped)
+            spaces = self.controller or env
+            for what in ("observation_space", "action_space"):
+                want, got = getattr(spaces, what).shape, getattr(self.model, what).shape
+                if want != got:
+                    kind = ("residual.json" if self.residual
+                            else "a plain agent (no residual.json)")
+                    raise ValueError(f"{path}: the model's {what} has shape {got}, but {kind} "
+                                     f"and env_kwargs.json beside it give {want}")
+        finally:
+            env.close()
 
     def reset(self) -> None:
         """Start an episode: clears a residual agent's base controller (its PI integrator)."""
@@ -213,6 +222,8 @@ def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),
         pol = make_policy(policy, env)
     else:  # a model brings the env arguments it was trained with
         pol = make_policy(policy, None)
+        if getattr(pol, "controller", None) is not None:
+            pol.controller.check_env_kwargs(pol.env_kwargs, env_kwargs or {})
         env = make_env(None, scenario, **{**getattr(pol, "env_kwargs", {}), **(env_kwargs or {})})
     try:
         records = [run_episode(env, pol, seed=int(s)) for s in seeds]

@@ -11,16 +11,22 @@ correction acts in one of two spaces (:attr:`Residual.space`):
   ``δ`` ∈ [−1, 1]²; the env receives ``clip(a_base + scale·δ, −1, 1)`` (:func:`compose`).
   With ``scale = 1``, ±12.5° of θ_on and ±6 A of i_ref (``braking=True``).
 * ``"torque"``: the base's PI speed loop proposes a torque command ``T_base`` (N·m); the agent
-  sees the observation with ``T_base/T_max`` appended (T_max the tables' largest torque) and
-  returns ``δ`` ∈ [−1, 1]; the base's tables serve ``T_base + scale·T_max·δ`` (clipped to what
-  they deliver at the present speed) with their θ_on and i_ref. The agent then shapes the
-  torque only, and every torque is made with the tables' least RMS current; a negative one
-  excites the braking window.
+  sees the observation with ``T_base/T_max`` appended (T_max the motoring table's largest
+  torque) and returns ``δ`` ∈ [−1, 1]; the base's tables serve ``T_base + scale·T_max·δ``
+  (clipped to what they deliver at the present speed) with their θ_on and i_ref. The agent then
+  shapes the torque only: with the ``lut`` base a motoring torque is made with the table's
+  least RMS current, and with ``braking=True`` a negative one is served in the braking window
+  (θ_on = 1°, mirrored).
 
-An agent whose correction is zero drives exactly as its base (tested). The base controller's PI
-integrator is the policy's recurrent state. :class:`ResidualController` holds the rule;
-:class:`ResidualVecEnv` (training, an SB3 ``VecEnvWrapper`` below ``VecNormalize``) and
-:class:`agents.evaluate.SB3Policy` (a saved model with ``residual.json`` beside it) both call it.
+The env must suit the base: a residual agent's env arguments are its base's
+(``BASELINES[base].env_kwargs``: ``braking=True``, and θ_off) under the user's, as
+``agents.evaluate.make_env`` does for the baselines (:meth:`Residual.env_kwargs`). An agent whose
+correction is zero drives exactly as its base (tested). The base's rollback supervision acts on
+its own proposal; the correction is added after it. The base controller's PI integrator is the
+policy's recurrent state. :class:`ResidualController` holds the rule;
+:class:`agents.vec_env.ResidualVecEnv` (training, an SB3 ``VecEnvWrapper`` below
+``VecNormalize``) and :class:`agents.evaluate.SB3Policy` (a saved model with ``residual.json``
+beside it) both call it.
 """
 
 from __future__ import annotations
@@ -28,18 +34,20 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import numbers
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvWrapper
 
-from .baselines import FixedAnglePolicy, LookupTablePolicy
+from .baselines import BASELINES
 
-BASES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
-"""The controllers a residual agent can correct, by name."""
+BASE_ENV_ARGS = ("braking", "theta_off_deg", "theta_on_range_deg", "action_mode", "params",
+                 "tables", "control_dt")
+"""Env arguments the base controller reads its parameters from: an evaluation may not change
+them under a residual agent (:meth:`ResidualController.check_env_kwargs`)."""
 SPACES = ("action", "torque")
 """Where the correction acts: on the base's action, or on its torque command."""
 FILE_NAME = "residual.json"
@@ -48,41 +56,57 @@ FILE_NAME = "residual.json"
 
 @dataclass(frozen=True)
 class Residual:
-    """A residual agent's base controller (a name of :data:`BASES`), correction scale (> 0: in
-    normalised action units, or in units of T_max for ``space="torque"``, per unit of the
-    agent's action) and correction space (:data:`SPACES`)."""
+    """A residual agent's base controller (a name of :data:`agents.baselines.BASELINES`),
+    correction scale (> 0: in normalised action units, or in units of T_max for
+    ``space="torque"``, per unit of the agent's action) and correction space
+    (:data:`SPACES`)."""
 
     base: str = "lut"
     scale: float = 1.0
     space: str = "action"
 
     def __post_init__(self):
-        if self.base not in BASES:
-            raise ValueError(f"residual base must be one of {sorted(BASES)}, got {self.base!r}")
+        if self.base not in BASELINES:
+            raise ValueError(f"residual base must be one of {sorted(BASELINES)}, got "
+                             f"{self.base!r}")
         if self.space not in SPACES:
             raise ValueError(f"residual space must be one of {SPACES}, got {self.space!r}")
-        if not (isinstance(self.scale, (int, float)) and math.isfinite(self.scale)
-                and self.scale > 0):
+        if (not isinstance(self.scale, numbers.Real) or isinstance(self.scale, bool)
+                or not math.isfinite(self.scale) or self.scale <= 0):
             raise ValueError(f"residual scale must be a finite number > 0, got {self.scale!r}")
+        object.__setattr__(self, "scale", float(self.scale))
 
     def policy(self, env):
         """The base controller for ``env`` (which must suit it, see the baseline)."""
-        return BASES[self.base](env)
+        return BASELINES[self.base](env)
+
+    def env_kwargs(self, user: dict) -> dict:
+        """The env arguments of a residual agent: its base's (``braking``, θ_off) under
+        ``user``'s."""
+        return {**BASELINES[self.base].env_kwargs, **user}
 
     def save(self, folder: str | os.PathLike) -> None:
+        """Writes ``residual.json`` into ``folder``."""
         Path(folder, FILE_NAME).write_text(json.dumps(dataclasses.asdict(self), indent=2) + "\n")
 
     @classmethod
     def load(cls, folder: str | os.PathLike) -> Residual | None:
-        """The spec saved in ``folder``, or None when there is none (a plain agent)."""
+        """The spec saved in ``folder``, or None when there is none (a plain agent). ``base``
+        and ``scale`` are required; ``space`` defaults to ``"action"``."""
         path = Path(folder, FILE_NAME)
         if not path.is_file():
             return None
-        data = json.loads(path.read_text())
-        unknown = set(data) - {f.name for f in dataclasses.fields(cls)}
-        if unknown:
-            raise ValueError(f"{path}: unknown keys {sorted(unknown)}")
-        return cls(**data)
+        try:
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise ValueError(f"expected a JSON object, got {type(data).__name__}")
+            missing = {"base", "scale"} - set(data)
+            unknown = set(data) - {f.name for f in dataclasses.fields(cls)}
+            if missing or unknown:
+                raise ValueError(f"missing keys {sorted(missing)}, unknown keys {sorted(unknown)}")
+            return cls(**data)
+        except ValueError as err:  # json's errors are ValueErrors too
+            raise ValueError(f"{path}: {err}") from None
 
 
 def augment(observation: np.ndarray, base_action: np.ndarray) -> np.ndarray:
@@ -118,15 +142,27 @@ class ResidualController:
         self.spec = spec
         self.base = spec.policy(env)
         self.torque_max = float(np.max(self.base.motoring.torque))
-        """T_max (N·m), the unit of a ``"torque"`` correction: the tables' largest torque."""
+        """T_max (N·m), the unit of a ``"torque"`` correction: the motoring table's largest
+        torque."""
         self.n_actions = 2 if spec.space == "action" else 1
-        self.observation_space = augmented_space(
-            env.observation_space, self.n_actions,
-            1.0 if spec.space == "action" else float(env.observation_space.high.max()))
+        # the appended proposal: an action in [-1, 1], or T_base/T_max within the tables' reach
+        bound = (1.0 if spec.space == "action" else
+                 max(1.0, float(np.max(self.base.braking.torque)) / self.torque_max))
+        self.observation_space = augmented_space(env.observation_space, self.n_actions, bound)
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_actions,), np.float32)
 
     def reset(self) -> None:
+        """Start an episode: clears the base controller's integrator."""
         self.base.reset()
+
+    def check_env_kwargs(self, saved: dict, override: dict) -> None:
+        """Refuses evaluation env arguments that change what the base controller was built on
+        (:data:`BASE_ENV_ARGS`) from the agent's ``saved`` ones."""
+        changed = sorted(k for k in override if k in BASE_ENV_ARGS
+                         and (k not in saved or override[k] != saved[k]))
+        if changed:
+            raise ValueError(f"env arguments {changed} would change what the residual agent's "
+                             f"base controller was built on; it was trained with {saved}")
 
     def observe(self, observation, state=None, episode_start=None):
         """``(agent_observation, context, state)``: the observation with the base's proposal
@@ -141,50 +177,20 @@ class ResidualController:
         return augment(observation, proposal), (torque, omega), state
 
     def act(self, context, correction) -> np.ndarray:
-        """The env's actions for the agent's corrections (shape (n_actions,) or
-        (n_envs, n_actions)) of :meth:`observe`'s ``context``."""
+        """The env's actions for the agent's corrections, shape (n_actions,) for one
+        observation or (n_envs, n_actions), of :meth:`observe`'s ``context``."""
+        correction = np.asarray(correction, dtype=float)
+        one = (np.ndim(context) == 1 if self.spec.space == "action"
+               else np.ndim(context[0]) == 0)
+        n = None if one else (len(context) if self.spec.space == "action" else len(context[0]))
+        want = (self.n_actions,) if one else (n, self.n_actions)
+        if correction.shape != want:
+            raise ValueError(f"the correction must have shape {want}, got {correction.shape}")
+        if not np.isfinite(correction).all():
+            raise ValueError(f"the correction must be finite, got {correction.tolist()}")
         if self.spec.space == "action":
             return compose(context, correction, self.spec.scale)
         torque, omega = context
-        delta = np.clip(np.asarray(correction, dtype=float)[..., 0], -1.0, 1.0)
-        command = torque + self.spec.scale * self.torque_max * delta
+        command = torque + self.spec.scale * self.torque_max * np.clip(correction[..., 0], -1, 1)
         action = self.base.torque_action(np.atleast_1d(command), np.atleast_1d(omega))
-        return action[0] if np.ndim(torque) == 0 else action
-
-
-class ResidualVecEnv(VecEnvWrapper):
-    """An SB3 VecEnv of ``EVSRM-v0`` (raw observations: put it below ``VecNormalize``) whose
-    actions are corrections of ``spec``'s base controller. ``env`` is one env made with the
-    training's arguments, for the base controller's parameters (speed loop, tables, scales).
-    Terminal observations in ``infos`` are augmented with the proposal the base would make
-    there, so that truncated episodes bootstrap from the agent's own observation."""
-
-    def __init__(self, venv, spec: Residual, env):
-        if venv.action_space.shape != (2,):
-            raise ValueError(f"a residual agent acts in action_mode='on_current' (2 actions), "
-                             f"got an action space of shape {venv.action_space.shape}")
-        self.controller = ResidualController(spec, env)
-        super().__init__(venv, observation_space=self.controller.observation_space,
-                         action_space=self.controller.action_space)
-        self._context = None
-        self._state = np.zeros(self.num_envs)
-
-    def reset(self):
-        obs = self.venv.reset()
-        agent_obs, self._context, self._state = self.controller.observe(
-            obs, None, episode_start=np.ones(self.num_envs, dtype=bool))
-        return agent_obs
-
-    def step_async(self, actions) -> None:
-        self.venv.step_async(self.controller.act(self._context, actions))
-
-    def step_wait(self):
-        obs, reward, dones, infos = self.venv.step_wait()
-        for k in np.nonzero(dones)[0]:
-            last = infos[k].get("terminal_observation")
-            if last is not None:
-                infos[k]["terminal_observation"] = self.controller.observe(
-                    last, self._state[k:k + 1])[0]
-        agent_obs, self._context, self._state = self.controller.observe(
-            obs, self._state, episode_start=dones)
-        return agent_obs, reward, dones, infos
+        return action[0] if one else action

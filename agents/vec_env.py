@@ -1,4 +1,5 @@
-"""The batched ``EVSRM-v0`` as an SB3 ``VecEnv`` (SB3 would wrap any other env in DummyVecEnv).
+"""The batched ``EVSRM-v0`` as an SB3 ``VecEnv`` (SB3 would wrap any other env in DummyVecEnv),
+and the training wrapper of residual agents (:class:`ResidualVecEnv`).
 
 :class:`EVSRMVecEnv` steps :class:`ev_srm_env.vector.EVSRMBatch` with SB3's semantics, those of
 ``DummyVecEnv`` over single envs: an episode that ends resets at once, with its last observation
@@ -10,9 +11,11 @@ Wrap it in ``VecMonitor`` for episode statistics (``scripts/train.py`` does).
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
 from ev_srm_env.vector import INFO_FIELDS, EVSRMBatch
+
+from .residual import Residual, ResidualController
 
 
 class EVSRMVecEnv(VecEnv):
@@ -71,3 +74,42 @@ class EVSRMVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class, indices=None):
         return [False for _ in self._indices(indices)]
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """An SB3 VecEnv of ``EVSRM-v0`` (raw observations: put it below ``VecNormalize``) whose
+    actions are corrections of ``spec``'s base controller (:mod:`agents.residual`). ``env`` is
+    one env made with the training's arguments, for the base controller's parameters (speed
+    loop, tables, scales). Terminal observations in ``infos`` are augmented with the proposal
+    the base would make there, so that truncated episodes bootstrap from the agent's own
+    observation."""
+
+    def __init__(self, venv, spec: Residual, env):
+        if venv.action_space.shape != (2,):
+            raise ValueError(f"a residual agent acts in action_mode='on_current' (2 actions), "
+                             f"got an action space of shape {venv.action_space.shape}")
+        self.controller = ResidualController(spec, env)
+        super().__init__(venv, observation_space=self.controller.observation_space,
+                         action_space=self.controller.action_space)
+        self._context = None
+        self._state = np.zeros(self.num_envs)
+
+    def reset(self):
+        obs = self.venv.reset()
+        agent_obs, self._context, self._state = self.controller.observe(
+            obs, None, episode_start=np.ones(self.num_envs, dtype=bool))
+        return agent_obs
+
+    def step_async(self, actions) -> None:
+        self.venv.step_async(self.controller.act(self._context, actions))
+
+    def step_wait(self):
+        obs, reward, dones, infos = self.venv.step_wait()
+        for k in np.nonzero(dones)[0]:
+            last = infos[k].get("terminal_observation")
+            if last is not None:
+                infos[k]["terminal_observation"] = self.controller.observe(
+                    last, self._state[k:k + 1])[0]
+        agent_obs, self._context, self._state = self.controller.observe(
+            obs, self._state, episode_start=dones)
+        return agent_obs, reward, dones, infos

@@ -297,15 +297,29 @@ class EVSRMEnv(gym.Env):
         if (theta_off_deg is None) != (self.n_act == 2):
             raise ValueError("theta_off_deg is an action (required) only in 'on_off_current' "
                              "mode")
-        values = [theta_on_deg, i_ref] + ([] if theta_off_deg is None else [theta_off_deg])
+        named = {"theta_on_deg": theta_on_deg, "i_ref": i_ref}
+        if theta_off_deg is not None:
+            named["theta_off_deg"] = theta_off_deg
+        arrays = []
+        for name, x in named.items():
+            try:
+                a = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"physical_to_action: {name} must be a number or an array of "
+                                 f"numbers, got {x!r}") from None
+            if a.ndim > 1:
+                raise ValueError(f"physical_to_action: {name} must be a scalar or 1-D, got "
+                                 f"shape {a.shape}")
+            if not np.isfinite(a).all():
+                k = int(np.argmin(np.isfinite(a.ravel())))
+                raise ValueError(f"physical_to_action: {name} must be finite, got "
+                                 f"{a.ravel()[k]} at index {k}")
+            arrays.append(a)
         try:
-            values = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in values))
+            values = np.broadcast_arrays(*arrays)
         except ValueError:
-            raise ValueError(f"physical_to_action needs values of one shape, got "
-                             f"{[np.shape(x) for x in values]}") from None
-        if values[0].ndim > 1 or not all(np.isfinite(x).all() for x in values):
-            raise ValueError(f"physical_to_action needs finite scalars or 1-D arrays, got "
-                             f"{[x.tolist() for x in values]}")
+            raise ValueError(f"physical_to_action: the shapes {[a.shape for a in arrays]} of "
+                             f"{list(named)} do not broadcast") from None
         lo, hi = self.theta_on_range
         a = [2 * (values[0] - lo) / (hi - lo) - 1]
         if theta_off_deg is not None:

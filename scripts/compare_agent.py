@@ -4,8 +4,9 @@
     python scripts/compare_agent.py --agent runs/EVSRM-v0__ppo__0/best/best_model.zip \
         --randomize grade,load,shift,mass,wind --out results/candidate
 
-Runs the normal (``fixed``) and proposed (``lut``) controllers and the shipped agent
-(``agents/trained/EVSRM-v0``, or ``--agent``) through one harness on ``paper_cycle``,
+Runs the normal (``fixed``) and proposed (``lut``) controllers, the proposed one with a
+reference preview in its speed loop (a stronger classical baseline, not the paper's) and the
+shipped agent (``agents/trained/EVSRM-v0``, or ``--agent``) through one harness on ``paper_cycle``,
 ``paper_braking`` and the scaled ECE-15 for seeds 0–2, and on random profiles with the
 training's domain randomisation from seeds 1000–1004, which training never used. Writes
 ``results/agent_metrics.md`` / ``.csv`` and ``results/agent.png``, and prints the goal check: at
@@ -21,9 +22,12 @@ import sys
 import time
 from pathlib import Path
 
-from agents.evaluate import SHIPPED_AGENT, evaluate, write_table
+from agents.baselines import LookupTablePolicy
+from agents.evaluate import SHIPPED_AGENT, evaluate, make_env, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
+PREVIEW = 0.3
+"""The preview weight of the stronger classical baseline (``LookupTablePolicy(preview=…)``)."""
 
 
 def main(argv=None) -> int:
@@ -48,8 +52,11 @@ def main(argv=None) -> int:
         ap.error(f"--randomize is needed: no training.json beside {args.agent}")
     randomize = (training["randomize"] if args.randomize is None
                  else [r for r in args.randomize.split(",") if r])
-    policies = {"fixed": "normal controller", "lut": "proposed controller (LUT)",
-                str(args.agent): "trained agent"}
+    preview = LookupTablePolicy(make_env("lut"), preview=PREVIEW)
+    policies = {"fixed": ("fixed", "normal controller"),
+                "lut": ("lut", "proposed controller (LUT)"),
+                "preview": (preview, f"LUT with preview (w = {PREVIEW})"),
+                "agent": (str(args.agent), "trained agent")}
     import matplotlib
 
     matplotlib.use("Agg")
@@ -62,9 +69,9 @@ def main(argv=None) -> int:
     rows, results = [], {}
     fig, ax = plt.subplots(3, 1, figsize=(9, 9))
     for n, (scenario, seeds, kwargs) in enumerate(jobs):
-        for pol, label in policies.items():
+        for key, (pol, label) in policies.items():
             metrics, records = evaluate(pol, scenario, seeds=seeds, env_kwargs=kwargs)
-            results[pol, scenario] = metrics
+            results[key, scenario] = metrics
             rows.append((label, scenario, metrics))
             if n < 3:
                 ax[n].plot(records[0]["time"], records[0]["v"], lw=1, label=label)
@@ -81,7 +88,7 @@ def main(argv=None) -> int:
         print(f"agent: {training['algo']} for {training['timesteps']} steps in "
               f"{training['minutes']:.0f} min ({training['command']})")
     for scenario, _, _ in jobs:
-        a, b = results[str(args.agent), scenario], results["lut", scenario]
+        a, b = results["agent", scenario], results["lut", scenario]
         cut = 1 - a["rmse"] / b["rmse"]
         verdict = "meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] else "misses"
         change = f"{100 * cut:.0f} % lower" if cut >= 0 else f"{-100 * cut:.0f} % higher"

@@ -9,15 +9,17 @@ env id). Training envs: the ``random`` scenario with the domain randomisation of
 call (the batched env; ``--no-batched`` for DummyVecEnv), spread over numba's threads
 (``--no-parallel`` for one; ``python scripts/benchmark.py`` measures both).
 ``--residual lut`` trains a correction of the paper's look-up-table controller instead of an
-agent acting alone (``agents/residual.py``). ``VecNormalize`` wraps them when the file asks for
+agent acting alone (``agents/residual.py``), in an env with the controller's arguments
+(``braking=True``) under ``--env-kwargs``. ``VecNormalize`` wraps them when the file asks for
 it. The evaluation callback runs held-out
 scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
 ``runs/EVSRM-v0__<algo>__<seed>/``:
 
 * ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it (and
   ``residual.json`` for a residual agent, ``--residual``): the best on the held-out scenarios;
-* ``final/model.zip``, with the same two files;
-* ``checkpoints/`` (with their normalisation statistics), ``eval/evaluations.npz``;
+* ``final/model.zip``, with the same files;
+* ``checkpoints/`` (with their normalisation statistics, and the run's ``env_kwargs.json`` and
+  ``residual.json``), ``eval/evaluations.npz``;
 * ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
 * ``args.json``: the arguments and hyperparameters of the run.
 
@@ -103,6 +105,8 @@ def parse_args(argv=None) -> Args:
             Residual(args.residual, args.residual_scale, args.residual_space)
         except ValueError as err:
             raise SystemExit(f"--residual, --residual-scale, --residual-space: {err}") from None
+    elif (args.residual_scale, args.residual_space) != (1.0, "action"):
+        raise SystemExit("--residual-scale and --residual-space need --residual")
     return args
 
 
@@ -182,8 +186,8 @@ def train(args: Args) -> Path:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
-    from agents.residual import Residual, ResidualVecEnv
-    from agents.vec_env import EVSRMVecEnv
+    from agents.residual import Residual
+    from agents.vec_env import EVSRMVecEnv, ResidualVecEnv
 
     torch.set_num_threads(args.threads)
     conf_file = Path(args.conf_file or ROOT / "scripts" / "hyperparams" / f"{args.algo}.yml")
@@ -192,6 +196,10 @@ def train(args: Args) -> Path:
     n_envs = int(args.n_envs or hp.get("n_envs", 1))
     normalize = normalize_kwargs(hp)
     env_kwargs = json.loads(args.env_kwargs)
+    residual = (Residual(args.residual, args.residual_scale, args.residual_space)
+                if args.residual else None)
+    if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
+        env_kwargs = residual.env_kwargs(env_kwargs)
     randomize = tuple(r for r in args.randomize.split(",") if r)
     run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
     run.mkdir(parents=True, exist_ok=True)
@@ -207,8 +215,6 @@ def train(args: Args) -> Path:
     eval_env = VecMonitor(DummyVecEnv([lambda s=s: gym.make(ENV_ID, scenario=s, **env_kwargs)
                                        for s in scenarios]))
     eval_env.seed(10_000 + args.seed)  # seeds never used in training
-    residual = (Residual(args.residual, args.residual_scale, args.residual_space)
-                if args.residual else None)
     if residual is not None:  # below VecNormalize: the base controller reads raw observations
         base_env = gym.make(ENV_ID, **env_kwargs)
         venv = ResidualVecEnv(venv, residual, base_env)
@@ -224,10 +230,11 @@ def train(args: Args) -> Path:
                 tensorboard_log=str(run / "tb"),
                 **algo_kwargs(hp, venv.action_space.shape[0]))
 
-    def save_beside(folder: Path) -> None:
-        """What a model needs beside it: normalisation statistics and env arguments."""
+    def save_beside(folder: Path, statistics: bool = True) -> None:
+        """What a model needs beside it: normalisation statistics, env arguments and, for a
+        residual agent, its base (``residual.json``)."""
         folder.mkdir(parents=True, exist_ok=True)
-        if isinstance(venv, VecNormalize):
+        if statistics and isinstance(venv, VecNormalize):
             venv.save(str(folder / "vecnormalize.pkl"))
         (folder / "env_kwargs.json").write_text(json.dumps(env_kwargs, indent=2))
         if residual is not None:
@@ -256,6 +263,7 @@ def train(args: Args) -> Path:
                            save_path=str(run / "checkpoints"), name_prefix="model",
                            save_vecnormalize=normalize is not None),
     ]
+    save_beside(run / "checkpoints", statistics=False)  # theirs carry the steps in the name
     (run / "args.json").write_text(json.dumps(
         {"args": dataclasses.asdict(args), "hyperparams": hp, "conf_file": str(conf_file),
          "timesteps": timesteps, "n_envs": n_envs, "command": command_line(args)},

@@ -208,4 +208,4 @@ def test_preview_cuts_the_paper_cycle_error_at_no_more_copper_loss(shipped):
     ahead = episode_metrics(run_episode(env, LookupTablePolicy(env, shipped, preview=0.3),
                                         seed=0))
     assert ahead["rmse"] == pytest.approx(0.72 * plain["rmse"], rel=0.05)
-    assert ahead["e_cu"] < plain["e_cu"]
+    assert ahead["e_cu"] == pytest.approx(0.96 * plain["e_cu"], rel=0.02)

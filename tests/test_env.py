@@ -85,10 +85,12 @@ def test_bad_actions_raise_and_out_of_range_ones_clip(env):
     assert rows.shape == (4, 2) and rows.dtype == np.float32
     assert np.array_equal(rows, np.stack([env.physical_to_action(a, b)
                                           for a, b in zip(on, i, strict=True)]))
-    with pytest.raises(ValueError, match="one shape"):
+    with pytest.raises(ValueError, match="do not broadcast"):
         env.physical_to_action(on, i[:2])
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match="i_ref must be finite.*index 1"):
         env.physical_to_action(on, np.array([1.0, np.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="theta_on_deg must be a number"):
+        env.physical_to_action("a", 1.0)
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -11,9 +11,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import ev_srm_env  # noqa: F401
 from agents.baselines import LookupTablePolicy
 from agents.evaluate import SB3Policy, evaluate
-from agents.residual import FILE_NAME, Residual, ResidualVecEnv, augment, compose
+from agents.residual import FILE_NAME, Residual, ResidualController, augment, compose
+from agents.vec_env import ResidualVecEnv
 
-KWARGS = {"braking": True, "episode_s": 1.0, "randomize": ("grade", "load", "shift")}
+KWARGS = {"braking": True, "randomize": ("grade", "load", "shift")}
 
 
 def test_the_composed_action_is_the_clipped_sum():
@@ -27,19 +28,40 @@ def test_the_composed_action_is_the_clipped_sum():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(base="pid"), "base"), (dict(scale=0.0), "scale"), (dict(scale=float("nan")), "scale"),
-    (dict(space="angles"), "space")])
+    (dict(scale=True), "scale"), (dict(space="angles"), "space")])
 def test_bad_specs_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Residual(**kwargs)
 
 
-def test_a_saved_spec_round_trips_and_unknown_keys_are_refused(tmp_path):
+def test_a_saved_spec_round_trips_and_bad_files_are_named(tmp_path):
     assert Residual.load(tmp_path) is None
     Residual("lut", 0.5, "torque").save(tmp_path)
     assert Residual.load(tmp_path) == Residual("lut", 0.5, "torque")
-    (tmp_path / FILE_NAME).write_text(json.dumps({"base": "lut", "gain": 2}))
-    with pytest.raises(ValueError, match="gain"):
-        Residual.load(tmp_path)
+    for text, match in [('{"base": "lut", "scale": 1, "gain": 2}', "unknown keys"),
+                        ('{"space": "torque"}', "missing keys"), ('["lut"]', "JSON object"),
+                        ('{"base": "lut", "scale": -1}', "scale"), ("{", "Expecting")]:
+        (tmp_path / FILE_NAME).write_text(text)
+        with pytest.raises(ValueError, match=match) as err:
+            Residual.load(tmp_path)
+        assert FILE_NAME in str(err.value)
+
+
+@pytest.mark.parametrize("space", ["action", "torque"])
+def test_corrections_of_the_wrong_shape_or_not_finite_are_refused(space):
+    env = gym.make("EVSRM-v0", braking=True)
+    controller = ResidualController(Residual(space=space), env)
+    obs, _ = env.reset(seed=0)
+    n = controller.n_actions
+    _, one, _ = controller.observe(obs)
+    _, many, _ = controller.observe(np.stack([obs, obs, obs]))
+    assert controller.act(one, np.zeros(n)).shape == (2,)
+    assert controller.act(many, np.zeros((3, n))).shape == (3, 2)
+    for context, bad in [(one, np.zeros(n + 1)), (many, np.zeros(n)), (many, np.zeros((3, 5)))]:
+        with pytest.raises(ValueError, match="shape"):
+            controller.act(context, bad)
+    with pytest.raises(ValueError, match="finite"):
+        controller.act(one, np.full(n, np.nan))
 
 
 def _by_hand(base, space, obs, state, scale):
@@ -57,35 +79,42 @@ def _by_hand(base, space, obs, state, scale):
 @pytest.mark.slow
 @pytest.mark.parametrize("space", ["action", "torque"])
 def test_the_training_wrapper_drives_its_envs_as_base_plus_correction(space):
-    """The wrapper against a hand-written loop over a single env with the same seed: the
-    observations, rewards, episode end and terminal observation agree to the bit."""
-    venv = DummyVecEnv([lambda: gym.make("EVSRM-v0", **KWARGS)])
+    """The wrapper over two envs whose episodes end at different steps, against hand-written
+    loops over single envs with the same seeds: the observations, rewards, episode ends and
+    terminal observations agree to the bit."""
+    lengths = (1.0, 1.5)  # 200 and 300 steps
+    venv = DummyVecEnv([lambda s=s: gym.make("EVSRM-v0", episode_s=s, **KWARGS)
+                        for s in lengths])
     venv.seed(5)
     spec = Residual("lut", 0.7, space)
     wrapped = ResidualVecEnv(venv, spec, gym.make("EVSRM-v0", **KWARGS))
     n_act = 2 if space == "action" else 1
     assert wrapped.observation_space.shape == (13 + n_act,)
     assert wrapped.action_space.shape == (n_act,)
-    env = gym.make("EVSRM-v0", **KWARGS)
-    base = LookupTablePolicy(env)
-    obs, _ = env.reset(seed=5)
+    envs = [gym.make("EVSRM-v0", episode_s=s, **KWARGS) for s in lengths]
+    bases = [LookupTablePolicy(e) for e in envs]
+    obs = [e.reset(seed=5 + k)[0] for k, e in enumerate(envs)]
     got = wrapped.reset()
-    corrections = np.random.default_rng(0).uniform(-1.2, 1.2, (260, 1, n_act))
-    state, ends = None, 0
+    corrections = np.random.default_rng(0).uniform(-1.2, 1.2, (330, 2, n_act))
+    states, ends = [None, None], [0, 0]
     for delta in corrections.astype(np.float32):
-        agent_obs, action_of, state = _by_hand(base, space, obs, state, 0.7)
-        np.testing.assert_array_equal(got[0], agent_obs)
+        actions = []
+        for k in range(2):
+            agent_obs, action_of, states[k] = _by_hand(bases[k], space, obs[k], states[k], 0.7)
+            np.testing.assert_array_equal(got[k], agent_obs)
+            actions.append(action_of(delta[k]))
         got, reward, done, infos = wrapped.step(delta)
-        obs, r, terminated, truncated, _ = env.step(action_of(delta[0]))
-        assert reward[0] == np.float32(r) and done[0] == (terminated or truncated)
-        if done[0]:  # the episode's last observation, augmented with the base's next proposal
-            ends += 1
-            last = _by_hand(base, space, obs, state, 0.7)[0]
-            np.testing.assert_array_equal(infos[0]["terminal_observation"], last)
-            obs, _ = env.reset()
-            state = None
-            base.reset()
-    assert ends == 1  # 200 steps per episode
+        for k in range(2):
+            obs[k], r, terminated, truncated, _ = envs[k].step(actions[k])
+            assert reward[k] == np.float32(r) and done[k] == (terminated or truncated)
+            if done[k]:  # the last observation, augmented with the base's next proposal
+                ends[k] += 1
+                last = _by_hand(bases[k], space, obs[k], states[k], 0.7)[0]
+                np.testing.assert_array_equal(infos[k]["terminal_observation"], last)
+                obs[k], _ = envs[k].reset()
+                states[k] = None
+                bases[k].reset()
+    assert ends == [1, 1]
 
 
 @pytest.mark.slow
@@ -112,3 +141,13 @@ def test_a_residual_agent_with_zero_correction_drives_as_its_base(tmp_path, spac
     for key in ("v", "i_ref", "theta_on_deg", "e_cu"):
         np.testing.assert_array_equal(records[0][key], lut_records[0][key])
     assert agent["rmse"] == lut["rmse"]
+    # an evaluation may not change what the base was built on
+    with pytest.raises(ValueError, match="braking"):
+        evaluate(policy, "paper_cycle", env_kwargs={"braking": False})
+    # a residual.json that does not fit the model is named
+    Residual(space="torque" if space == "action" else "action").save(tmp_path)
+    with pytest.raises(ValueError, match="residual.json"):
+        SB3Policy(tmp_path / "model.zip")
+    (tmp_path / FILE_NAME).unlink()
+    with pytest.raises(ValueError, match="plain agent"):
+        SB3Policy(tmp_path / "model.zip")

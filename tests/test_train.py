@@ -50,7 +50,9 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
     for model in (run / "final" / "model.zip", run / "best" / "best_model.zip"):
         policy = SB3Policy(model)
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
-        assert policy.env_kwargs == {"episode_s": 2.0}
+        # a residual agent's env has its base's arguments (braking, θ_off) under the user's
+        assert policy.env_kwargs == ({"theta_off_deg": 25.0, "braking": True, "episode_s": 2.0}
+                                     if "--residual" in extra else {"episode_s": 2.0})
         # a residual agent observes its base's action too, and reloads with its base
         assert policy.residual == (Residual("lut", 0.5, "torque") if "--residual" in extra
                                    else None)
@@ -72,7 +74,8 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
 
 @pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
                                   ["--residual", "lut", "--residual-scale", "-1"],
-                                  ["--residual", "lut", "--residual-space", "angles"]])
+                                  ["--residual", "lut", "--residual-space", "angles"],
+                                  ["--residual-scale", "0.5"]])
 def test_bad_arguments_are_refused(argv):
     train = _train_module()
     with pytest.raises(SystemExit):
