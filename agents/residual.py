@@ -18,6 +18,9 @@ correction acts in one of two spaces (:attr:`Residual.space`):
   least RMS current, and with ``braking=True`` a negative one is served in the braking window
   (θ_on = 1°, mirrored).
 
+With ``add_proposal=False`` the proposal is observed but not added, and the agent's action is
+the whole command: in torque space, an agent acting alone through the base's tables.
+
 The env must suit the base: a residual agent's env arguments are its base's
 (``BASELINES[base].env_kwargs``: ``braking=True``, and θ_off) under the user's, as
 ``agents.evaluate.make_env`` does for the baselines (:meth:`Residual.env_kwargs`). An agent whose
@@ -59,11 +62,14 @@ class Residual:
     """A residual agent's base controller (a name of :data:`agents.baselines.BASELINES`),
     correction scale (> 0: in normalised action units, or in units of T_max for
     ``space="torque"``, per unit of the agent's action) and correction space
-    (:data:`SPACES`)."""
+    (:data:`SPACES`). With ``add_proposal=False`` the base's proposal is observed but not
+    added: the agent's action is the whole command, ``scale·δ`` (an action), or
+    ``scale·T_max·δ`` (a torque, served by the base's tables)."""
 
     base: str = "lut"
     scale: float = 1.0
     space: str = "action"
+    add_proposal: bool = True
 
     def __post_init__(self):
         if self.base not in BASELINES:
@@ -75,6 +81,9 @@ class Residual:
                 or not math.isfinite(self.scale) or self.scale <= 0):
             raise ValueError(f"residual scale must be a finite number > 0, got {self.scale!r}")
         object.__setattr__(self, "scale", float(self.scale))
+        if not isinstance(self.add_proposal, bool):
+            raise ValueError(f"residual add_proposal must be true or false, got "
+                             f"{self.add_proposal!r}")
 
     def policy(self, env):
         """The base controller for ``env`` (which must suit it, see the baseline)."""
@@ -92,7 +101,8 @@ class Residual:
     @classmethod
     def load(cls, folder: str | os.PathLike) -> Residual | None:
         """The spec saved in ``folder``, or None when there is none (a plain agent). ``base``
-        and ``scale`` are required; ``space`` defaults to ``"action"``."""
+        and ``scale`` are required; ``space`` and ``add_proposal`` default to ``"action"`` and
+        true."""
         path = Path(folder, FILE_NAME)
         if not path.is_file():
             return None
@@ -189,8 +199,10 @@ class ResidualController:
         if not np.isfinite(correction).all():
             raise ValueError(f"the correction must be finite, got {correction.tolist()}")
         if self.spec.space == "action":
-            return compose(context, correction, self.spec.scale)
+            base = context if self.spec.add_proposal else np.zeros_like(context)
+            return compose(base, correction, self.spec.scale)
         torque, omega = context
-        command = torque + self.spec.scale * self.torque_max * np.clip(correction[..., 0], -1, 1)
+        command = ((torque if self.spec.add_proposal else 0.0)
+                   + self.spec.scale * self.torque_max * np.clip(correction[..., 0], -1, 1))
         action = self.base.torque_action(np.atleast_1d(command), np.atleast_1d(omega))
         return action[0] if one else action

@@ -79,6 +79,10 @@ class Args:
     residual_scale: float = field(default=1.0, metadata={
         "help": "the correction's span per unit of action: normalised action units, or the "
                 "tables' largest torque with --residual-space torque"})
+    residual_alone: bool = field(default=False, metadata={
+        "help": "with --residual, observe the base's proposal but do not add it: the action "
+                "is the whole command (with --residual-space torque: a torque command served "
+                "by the base's tables)"})
     residual_space: str = field(default="action", metadata={
         "help": "where the correction acts: 'action' (θ_on and i_ref) or 'torque' (the base's "
                 "torque command, served by its tables)"})
@@ -102,11 +106,14 @@ def parse_args(argv=None) -> Args:
         from agents.residual import Residual
 
         try:
-            Residual(args.residual, args.residual_scale, args.residual_space)
+            Residual(args.residual, args.residual_scale, args.residual_space,
+                     not args.residual_alone)
         except ValueError as err:
             raise SystemExit(f"--residual, --residual-scale, --residual-space: {err}") from None
-    elif (args.residual_scale, args.residual_space) != (1.0, "action"):
-        raise SystemExit("--residual-scale and --residual-space need --residual")
+    elif (args.residual_scale, args.residual_space, args.residual_alone) != (1.0, "action",
+                                                                             False):
+        raise SystemExit("--residual-scale, --residual-space and --residual-alone need "
+                         "--residual")
     return args
 
 
@@ -196,8 +203,8 @@ def train(args: Args) -> Path:
     n_envs = int(args.n_envs or hp.get("n_envs", 1))
     normalize = normalize_kwargs(hp)
     env_kwargs = json.loads(args.env_kwargs)
-    residual = (Residual(args.residual, args.residual_scale, args.residual_space)
-                if args.residual else None)
+    residual = (Residual(args.residual, args.residual_scale, args.residual_space,
+                         not args.residual_alone) if args.residual else None)
     if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
         env_kwargs = residual.env_kwargs(env_kwargs)
     randomize = tuple(r for r in args.randomize.split(",") if r)

@@ -151,3 +151,23 @@ def test_a_residual_agent_with_zero_correction_drives_as_its_base(tmp_path, spac
     (tmp_path / FILE_NAME).unlink()
     with pytest.raises(ValueError, match="plain agent"):
         SB3Policy(tmp_path / "model.zip")
+
+
+def test_without_the_proposal_the_action_is_the_whole_command():
+    env = gym.make("EVSRM-v0", braking=True)
+    obs, _ = env.reset(seed=0)
+    obs = obs.copy()
+    obs[env.unwrapped.obs_fields.index("v_ref")] = 0.3  # an error: the PI proposes a torque
+    alone = ResidualController(Residual(space="torque", add_proposal=False), env)
+    added = ResidualController(Residual(space="torque"), env)
+    agent_obs, context, _ = alone.observe(obs)
+    assert context[0] > 0.5 and agent_obs[-1] == np.float32(context[0] / alone.torque_max)
+    # δ·T_max alone, served by the tables; with the proposal added, the PI's torque on top
+    half = alone.base.torque_action(np.array([0.5 * alone.torque_max]), np.array([context[1]]))
+    np.testing.assert_array_equal(alone.act(context, np.array([0.5])), half[0])
+    assert not np.array_equal(added.act(context, np.array([0.5])), half[0])
+    plain = ResidualController(Residual(space="action", scale=0.5, add_proposal=False), env)
+    _, context, _ = plain.observe(obs)
+    np.testing.assert_array_equal(plain.act(context, np.array([1.0, -0.5])), [0.5, -0.25])
+    with pytest.raises(ValueError, match="add_proposal"):
+        Residual(add_proposal="no")

@@ -75,7 +75,7 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
 @pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
                                   ["--residual", "lut", "--residual-scale", "-1"],
                                   ["--residual", "lut", "--residual-space", "angles"],
-                                  ["--residual-scale", "0.5"]])
+                                  ["--residual-scale", "0.5"], ["--residual-alone"]])
 def test_bad_arguments_are_refused(argv):
     train = _train_module()
     with pytest.raises(SystemExit):
