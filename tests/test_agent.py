@@ -6,25 +6,37 @@ import json
 import pytest
 
 from agents.evaluate import SHIPPED_AGENT, SB3Policy, evaluate
+from agents.residual import Residual
 
 pytestmark = pytest.mark.slow
 
 
 def test_the_shipped_agent_is_complete_and_says_how_it_was_trained():
     folder = SHIPPED_AGENT.parent
-    for name in ("model.zip", "vecnormalize.pkl", "env_kwargs.json", "training.json"):
+    for name in ("model.zip", "vecnormalize.pkl", "env_kwargs.json", "residual.json",
+                 "training.json"):
         assert (folder / name).is_file(), name
     training = json.loads((folder / "training.json").read_text())
     assert {"algo", "timesteps", "minutes", "command", "randomize"} <= set(training)
     policy = SB3Policy(SHIPPED_AGENT)
     assert type(policy.model).__name__ == training["algo"].upper()
     assert policy.normalizer is not None and policy.env_kwargs["braking"] is True
+    # it commands the torque itself, served by the look-up table
+    assert policy.residual == Residual("lut", 1.0, "torque", add_proposal=False)
+    assert "--residual-alone" in training["command"]
 
 
-def test_the_shipped_agent_tracks_the_paper_cycle_better_than_the_lookup_table():
-    """The README's figures: about 25 % lower speed RMSE than the look-up-table controller,
-    with about 10 % more copper loss (the goal of no more copper loss is missed)."""
-    agent, records = evaluate("agent", "paper_cycle", seeds=(0,))
-    lut, _ = evaluate("lut", "paper_cycle", seeds=(0,))
-    assert records[0]["time"][-1] == pytest.approx(12.0) and agent["faults"] == 0
-    assert agent["rmse"] < 0.8 * lut["rmse"] and agent["e_cu"] < 1.15 * lut["e_cu"]
+@pytest.mark.parametrize("scenario, rmse, copper", [
+    ("paper_cycle", 0.72, 1.12),   # README: 33 % lower RMSE, 7 % more copper loss
+    ("paper_braking", 0.25, 0.4),  # README: 81 % lower RMSE, 67 % less copper loss
+])
+def test_the_shipped_agent_tracks_better_than_the_lookup_table(scenario, rmse, copper):
+    """The README's figures (seeds 0–2 there; seed 0 here): the tracking goal (30 % lower speed
+    RMSE) is met on both of the paper's scenarios, and the copper loss is 7 % higher on the
+    cycle (the goal of no more copper loss is missed there) and a third of the look-up table's
+    on the braking experiment, where the agent drives through the shifted angle."""
+    agent, records = evaluate("agent", scenario, seeds=(0,))
+    lut, _ = evaluate("lut", scenario, seeds=(0,))
+    assert agent["faults"] == 0 and records[0]["time"][-1] == pytest.approx(
+        {"paper_cycle": 12.0, "paper_braking": 15.0}[scenario])
+    assert agent["rmse"] < rmse * lut["rmse"] and agent["e_cu"] < copper * lut["e_cu"]
