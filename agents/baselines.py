@@ -47,7 +47,8 @@ reaches the env's runaway fault at −0.2 m/s within half a second.
 becomes (1 − w)·v_ref(t) + w·v_ref(t + t_p), with t_p the env's first preview time
 (``preview_s[0]``, 0.1 s by default), read from the observation: a feedforward of the reference
 ahead, for a stronger classical baseline. On the paper's cycle w = 0.3 cuts the look-up-table
-controller's speed RMSE by about 28 % at 4 % less copper loss (tested); under disturbances
+controller's speed RMSE by about 28 % at 4 % less copper loss (seed 0, tested; 29 % and 6 %
+over seeds 0–2); under disturbances
 (``paper_braking``, random profiles) it changes little.
 
 The policies read only the observation (speeds by :attr:`EVSRMEnv.obs_fields`, scaled by the env's

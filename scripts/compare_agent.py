@@ -10,8 +10,8 @@ shipped agent (``agents/trained/EVSRM-v0``, or ``--agent``) through one harness 
 ``paper_braking`` and the scaled ECE-15 for seeds 0–2, and on random profiles with the
 training's domain randomisation from seeds 1000–1004, which training never used. Writes
 ``results/agent_metrics.md`` / ``.csv`` and ``results/agent.png``, and prints the goal check: at
-least 30 % lower speed RMSE than the look-up-table controller at no more copper loss, scenario
-by scenario.
+least 30 % lower speed RMSE than the look-up-table controller at no more copper loss, and no
+fault, scenario by scenario.
 """
 
 from __future__ import annotations
@@ -90,10 +90,12 @@ def main(argv=None) -> int:
     for scenario, _, _ in jobs:
         a, b = results["agent", scenario], results["lut", scenario]
         cut = 1 - a["rmse"] / b["rmse"]
-        verdict = "meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] else "misses"
+        verdict = ("meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] and not a["faults"]
+                   else "misses")
         change = f"{100 * cut:.0f} % lower" if cut >= 0 else f"{-100 * cut:.0f} % higher"
         print(f"{scenario}: RMSE {a['rmse']:.4f} vs {b['rmse']:.4f} m/s ({change}), copper "
-              f"loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J: {verdict} the goal")
+              f"loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J, {a['faults']} faults in "
+              f"{a['seeds']} episodes: {verdict} the goal")
     print(f"in {time.perf_counter() - t0:.0f} s")
     return 0
 
