@@ -190,10 +190,9 @@ class ResidualController:
         """The env's actions for the agent's corrections, shape (n_actions,) for one
         observation or (n_envs, n_actions), of :meth:`observe`'s ``context``."""
         correction = np.asarray(correction, dtype=float)
-        one = (np.ndim(context) == 1 if self.spec.space == "action"
-               else np.ndim(context[0]) == 0)
-        n = None if one else (len(context) if self.spec.space == "action" else len(context[0]))
-        want = (self.n_actions,) if one else (n, self.n_actions)
+        # () for one observation, (n_envs,) for a batch: the proposal's leading shape
+        lead = np.shape(context)[:-1] if self.spec.space == "action" else np.shape(context[0])
+        want = lead + (self.n_actions,)
         if correction.shape != want:
             raise ValueError(f"the correction must have shape {want}, got {correction.shape}")
         if not np.isfinite(correction).all():
@@ -205,4 +204,4 @@ class ResidualController:
         command = ((torque if self.spec.add_proposal else 0.0)
                    + self.spec.scale * self.torque_max * np.clip(correction[..., 0], -1, 1))
         action = self.base.torque_action(np.atleast_1d(command), np.atleast_1d(omega))
-        return action[0] if one else action
+        return action.reshape(want[:-1] + (2,))
