@@ -63,25 +63,24 @@ import math
 
 import numpy as np
 
+from ev_srm_env.kernels import layout as L
+from ev_srm_env.kernels.control import feedforward_torques, serve_torques, servo_limits_many
 from ev_srm_env.steady_state import (
     BRAKE_THETA_ON_DEG,
     FIXED_ANGLES_DEG,
     PROPOSED_THETA_OFF_DEG,
     ControlTables,
     TurnOnTable,
+    braking_table,
     control_fingerprint,
     load_control_tables,
     select_turn_on,
+    servo_arrays,
 )
 
 ROLLBACK_SPEED = 0.01
 """m/s: below −ROLLBACK_SPEED, with a forward reference and a backward torque, the controllers
 command no current (rollback supervision)."""
-
-
-def _negated(res):
-    """A braking sweep with its (negative) torques as magnitudes."""
-    return res._replace(torque=-res.torque)
 
 
 def _static(table: TurnOnTable) -> TurnOnTable:
@@ -97,11 +96,13 @@ class _SpeedPIPolicy:
     """The env arguments this controller needs (angles, braking)."""
 
     def __init__(self, env, motoring: TurnOnTable, braking: TurnOnTable, brake_on_deg: float,
-                 omega_n: float = 10.0, zeta: float = 1.0, preview: float = 0.0):
+                 omega_n: float = 10.0, zeta: float = 1.0, preview: float = 0.0,
+                 torque_mode: bool = False):
         base = env.unwrapped
-        if base.action_mode != "on_current":
-            raise ValueError(f"{type(self).__name__} acts in action_mode='on_current', got "
-                             f"{base.action_mode!r}")
+        modes = ("on_current", "torque") if torque_mode else ("on_current",)
+        if base.action_mode not in modes:
+            raise ValueError(f"{type(self).__name__} acts in action_mode "
+                             f"{' or '.join(map(repr, modes))}, got {base.action_mode!r}")
         if not (math.isfinite(omega_n) and omega_n > 0 and math.isfinite(zeta) and zeta > 0):
             raise ValueError(f"omega_n and zeta must be > 0, got {omega_n!r}, {zeta!r}")
         if not (math.isfinite(preview) and 0.0 <= preview <= 1.0):
@@ -116,6 +117,13 @@ class _SpeedPIPolicy:
         self.motoring, self.braking = motoring, braking
         self.brake_on = float(brake_on_deg)
         self.can_brake = bool(base.braking)
+        # served by the env's own compiled servo (kernels.control.serve_torque)
+        self.servo, self.servo_axes = servo_arrays(motoring, braking)
+        if base.action_mode == "torque" and not (
+                np.array_equal(base._servo, self.servo)
+                and np.array_equal(base._axes, self.servo_axes) and self.can_brake):
+            raise ValueError("in action_mode='torque' the env must serve this controller's own "
+                             "tables (its control_tables) with braking=True")
         p = base.base_params
         self.speed_ratio = base.omega_scale / base.v_scale  # GR / r: rad/s of motor per m/s
         inertia = p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / self.speed_ratio ** 2
@@ -132,36 +140,23 @@ class _SpeedPIPolicy:
         self._integral = np.zeros(1)
 
     # --- the controller ----------------------------------------------------------------------
-    @staticmethod
-    def _lookup(table: TurnOnTable, rpm: np.ndarray, torque: np.ndarray, values: np.ndarray):
-        """Bilinear interpolation of ``values`` (speed × command) at (rpm, torque), clamped."""
-        fs = np.interp(rpm, table.speed_rpm, np.arange(table.speed_rpm.size))
-        fk = np.interp(torque, table.torque_cmd, np.arange(table.torque_cmd.size))
-        s0 = np.minimum(fs.astype(int), table.speed_rpm.size - 2)
-        k0 = np.minimum(fk.astype(int), table.torque_cmd.size - 2)
-        ws, wk = fs - s0, fk - k0
-        return ((1 - ws) * ((1 - wk) * values[s0, k0] + wk * values[s0, k0 + 1])
-                + ws * ((1 - wk) * values[s0 + 1, k0] + wk * values[s0 + 1, k0 + 1]))
-
     def torque_limits(self, omega_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The least and largest torque (N·m) the tables deliver at motor speed ω_m (rad/s)."""
-        rpm = np.abs(omega_m) * 30 / math.pi
-        top = np.interp(rpm, self.motoring.speed_rpm, self.motoring.torque[:, -1])
-        bottom = (-np.interp(rpm, self.braking.speed_rpm, self.braking.torque[:, -1])
-                  if self.can_brake else np.zeros_like(top))
+        omega_m = np.ascontiguousarray(omega_m, dtype=float).reshape(-1)
+        bottom, top = np.zeros_like(omega_m), np.zeros_like(omega_m)
+        servo_limits_many(self.servo, self.servo_axes, omega_m, self.can_brake, bottom, top)
         return bottom, top
 
     def command(self, torque: np.ndarray, omega_m: np.ndarray):
-        """θ_on (deg) and i_ref (A, negative = braking) for torque commands (N·m) at motor
-        speeds ω_m (rad/s)."""
-        rpm = np.abs(omega_m) * 30 / math.pi
-        mag = np.abs(torque)
-        on_m = self._lookup(self.motoring, rpm, mag, self.motoring.theta_on_deg)
-        i_m = self._lookup(self.motoring, rpm, mag, self.motoring.i_ref)
-        i_b = self._lookup(self.braking, rpm, mag, self.braking.i_ref)
-        brake = torque < 0
-        return (np.where(brake, self.brake_on, on_m),
-                np.where(brake, -i_b if self.can_brake else 0.0, i_m))
+        """θ_on (deg) and i_ref (A, negative = braking) for torque commands (N·m, clipped to
+        :meth:`torque_limits`) at motor speeds ω_m (rad/s), by the env's compiled servo
+        (:func:`ev_srm_env.kernels.control.serve_torque`)."""
+        torque = np.ascontiguousarray(torque, dtype=float).reshape(-1)
+        omega_m = np.ascontiguousarray(omega_m, dtype=float).reshape(-1)
+        phys = np.zeros((torque.size, L.N_PHYSICAL))
+        serve_torques(self.servo, self.servo_axes, torque, omega_m, self.can_brake,
+                      self.brake_on, phys)
+        return phys[:, L.A_THETA_ON], phys[:, L.A_I_REF]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's signature: ``observation`` of shape (obs,) or (n_envs, obs); ``state`` the
@@ -196,15 +191,21 @@ class _SpeedPIPolicy:
         omega = obs[:, self._iw] * self.env.omega_scale
         error = (v_ref - v) * self.speed_ratio
         bottom, top = self.torque_limits(omega)
-        raw = self.kp * error + integral
+        ff = self.feedforward(obs)
+        raw = self.kp * error + integral + ff
         # driven backwards against a forward reference: no current, integrator held
         rollback = (v < -ROLLBACK_SPEED) & (v_ref >= 0) & (obs[:, self._it] < 0)
         frozen = ((raw > top) & (error > 0)) | ((raw < bottom) & (error < 0)) | rollback
         integral = np.clip(np.where(frozen, integral, integral + self.ki * self.ts * error),
-                           bottom, top)
-        torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral, bottom, top))
+                           bottom - ff, top - ff)
+        torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral + ff, bottom, top))
         self._integral = integral
         return torque, omega, integral.copy()
+
+    def feedforward(self, obs: np.ndarray) -> np.ndarray:
+        """A torque feed-forward (N·m) per row of ``obs`` (n_envs, obs), added to the PI's
+        output: none for the paper's controllers."""
+        return np.zeros(obs.shape[0])
 
     def torque_action(self, torque, omega_m) -> np.ndarray:
         """The env's actions, shape (n, 2), that serve torque commands (N·m, clipped to
@@ -214,8 +215,10 @@ class _SpeedPIPolicy:
         if torque.ndim != 1 or torque.shape != omega_m.shape:
             raise ValueError(f"torque and omega_m must be 1-D arrays of one shape, got "
                              f"{torque.shape} and {omega_m.shape}")
-        bottom, top = self.torque_limits(omega_m)
-        theta_on, i_ref = self.command(np.clip(torque, bottom, top), omega_m)
+        if self.env.action_mode == "torque":  # the env's servo serves the same tables
+            bottom, top = self.torque_limits(omega_m)
+            return self.env.torque_to_action(np.clip(torque, bottom, top))
+        theta_on, i_ref = self.command(torque, omega_m)
         return self.env.physical_to_action(theta_on, i_ref)
 
     def __call__(self, observation):
@@ -249,14 +252,16 @@ class FixedAnglePolicy(_SpeedPIPolicy):
                              f"{FIXED_ANGLES_DEG[1]}, got {env.unwrapped.theta_off}")
         cmd = tables.lut.torque_cmd
         super().__init__(env, _static(select_turn_on(tables.fixed, cmd)),
-                         _static(select_turn_on(_negated(tables.fixed_brake), cmd)),
+                         _static(braking_table(tables.fixed_brake, cmd)),
                          FIXED_ANGLES_DEG[0], omega_n, zeta, preview)
 
 
 class LookupTablePolicy(_SpeedPIPolicy):
     """The paper's proposed controller: PI speed control, θ_off = 25° (multi-phase excitation),
     θ_on and i_ref from the look-up table indexed by torque command and motor speed. Needs an
-    env made with ``theta_off_deg=25`` (the default; :attr:`env_kwargs`)."""
+    env made with ``theta_off_deg=25`` (the default; :attr:`env_kwargs`). In an env with
+    ``action_mode="torque"`` (and ``braking=True``) it sends its torque command and the env
+    serves it from the same tables."""
 
     env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True}
 
@@ -268,9 +273,76 @@ class LookupTablePolicy(_SpeedPIPolicy):
             raise ValueError(f"LookupTablePolicy needs an env with theta_off_deg="
                              f"{tables.proposed.theta_off_deg}, got {env.unwrapped.theta_off}")
         super().__init__(env, tables.lut,
-                         select_turn_on(_negated(tables.proposed_brake), tables.lut.torque_cmd),
-                         BRAKE_THETA_ON_DEG, omega_n, zeta, preview)
+                         braking_table(tables.proposed_brake, tables.lut.torque_cmd),
+                         BRAKE_THETA_ON_DEG, omega_n, zeta, preview, torque_mode=True)
 
 
-BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy}
-"""The paper's controllers by name: the normal (fixed-angle) and the proposed (look-up table)."""
+class PreviewLookupTablePolicy(LookupTablePolicy):
+    """The look-up-table controller with a reference preview in its speed loop's setpoint
+    (``preview`` weight, see the module docstring): a stronger classical baseline than the
+    paper's. Its default weight was chosen on the validation split
+    (``python scripts/tune_baselines.py``, :data:`TUNED`)."""
+
+    def __init__(self, env, tables: ControlTables | None = None, omega_n: float | None = None,
+                 zeta: float = 1.0, preview: float | None = None):
+        tuned = TUNED["lut_preview"]
+        super().__init__(env, tables, tuned["omega_n"] if omega_n is None else omega_n, zeta,
+                         tuned["preview"] if preview is None else preview)
+
+
+class TwoDofPolicy(LookupTablePolicy):
+    """A two-degree-of-freedom speed controller served by the look-up table: a model-based
+    torque feed-forward from the reference plus the PI on the error (the module docstring's
+    speed loop, with its anti-windup acting on the sum).
+
+    The feed-forward inverts the drivetrain and eq 6 along the reference, with the nominal
+    parameters of the env's plant (it knows neither the randomised mass nor the wind), in the
+    env's own compiled :func:`ev_srm_env.kernels.control.feedforward_torque`:
+
+    T_ff = k_ff·J_eq·(GR/r)·a_ref + (b_m + K)·ω_ref
+           + (r/GR)·[b_a·V/r² + ½ρC_DA_f·V² + m·g·sin φ + (m·g·(C_0 + C_1·V²) + F_load)·[V > 0]]
+
+    with V = v_ref, ω_ref = GR·V/r, J_eq = J_m + K_m·m·r²/GR² (eqs 1, 6, 9–11, 14 at a rigid
+    shaft), the grade φ and the extra load F_load as observed (measured disturbances), and
+    a_ref the reference's slope over the first preview horizon t_p:
+    (v_ref(t + t_p) − v_ref(t))/t_p, read from the observation. A step in the reference thus
+    asks for its acceleration t_p ahead, which the limits of the tables clip. ``preview`` blends
+    the setpoint as in :class:`LookupTablePolicy`. Defaults (k_ff, preview, ω_n) were chosen on
+    the validation split (``python scripts/tune_baselines.py``, :data:`TUNED`)."""
+
+    def __init__(self, env, tables: ControlTables | None = None, omega_n: float | None = None,
+                 zeta: float = 1.0, preview: float | None = None, k_ff: float | None = None):
+        tuned = TUNED["lut_2dof"]
+        super().__init__(env, tables, tuned["omega_n"] if omega_n is None else omega_n, zeta,
+                         tuned["preview"] if preview is None else preview)
+        k_ff = tuned["k_ff"] if k_ff is None else k_ff
+        if not (math.isfinite(k_ff) and 0.0 <= k_ff <= 2.0):
+            raise ValueError(f"k_ff must be in [0, 2], got {k_ff!r}")
+        self.k_ff = float(k_ff)
+        self._ig, self._il = (self.env.obs_fields.index(n) for n in ("grade", "f_load"))
+
+    def feedforward(self, obs: np.ndarray) -> np.ndarray:
+        """T_ff (N·m) of the class docstring for each row of ``obs``: the env's own
+        :func:`ev_srm_env.kernels.control.feedforward_torque` (``EVSRM-v1`` observes it)."""
+        vs = self.env.v_scale
+        out = np.zeros(obs.shape[0])
+        feedforward_torques(self.env._k, self.k_ff, np.ascontiguousarray(obs[:, self._iref] * vs),
+                            np.ascontiguousarray(obs[:, self._ip] * vs),
+                            np.ascontiguousarray(obs[:, self._ig] * 0.1),
+                            np.ascontiguousarray(obs[:, self._il] * 100.0), out)
+        return out
+
+
+TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
+         "lut_2dof": {"omega_n": 15.0, "preview": 0.0, "k_ff": 1.0}}
+"""The settings of the stronger classical baselines, chosen on the validation split by
+``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``)."""
+
+
+BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
+             "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy}
+"""The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
+the two stronger classical baselines built on the latter (preview; feed-forward + PI)."""
+CLASSICAL = ("lut", "lut_preview", "lut_2dof")
+"""The classical controllers an agent is compared with (the best per scenario); the fixed-angle
+one is far behind on every scenario and left out."""

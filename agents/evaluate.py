@@ -28,7 +28,10 @@ import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
 from .baselines import BASELINES
 from .residual import Residual, ResidualController
 
-SHIPPED_AGENT = Path(__file__).parent / "trained" / "EVSRM-v0" / "model.zip"
+ENV_ID = "EVSRM-v1"
+"""The env the harness, the training and the shipped agent use (``EVSRM-v0`` observes two
+fields less; a model whose ``env_kwargs.json`` names no ``obs_version`` was trained on v0)."""
+SHIPPED_AGENT = Path(__file__).parent / "trained" / ENV_ID / "model.zip"
 """The trained agent shipped with the project (``"agent"`` in :func:`make_policy`); its
 ``training.json`` says how it was trained."""
 RECORD_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
@@ -46,6 +49,7 @@ METRICS = {
     "e_cu": "copper loss (J)",
     "i_rms": "RMS current (A)",
     "ripple": "mean torque ripple (N·m)",
+    "sign_changes": "motoring/braking switches (% of periods)",
 }
 """The metrics of :func:`episode_metrics`, with the headers of the table."""
 
@@ -59,7 +63,7 @@ def make_env(policy: str | type | None = None, scenario: str = "paper_cycle",
         raise ValueError(f"unknown baseline {policy!r}; use one of {sorted(BASELINES)}")
     kwargs = dict(getattr(cls, "env_kwargs", {}))
     kwargs.update(env_kwargs)
-    return gym.make("EVSRM-v0", scenario=scenario, **kwargs)
+    return gym.make(ENV_ID, scenario=scenario, **kwargs)
 
 
 class SB3Policy:
@@ -93,7 +97,9 @@ class SB3Policy:
         kwargs_file = path.with_name("env_kwargs.json")
         self.env_kwargs = (json.loads(kwargs_file.read_text()) if kwargs_file.is_file() else {})
         """The env arguments the model was trained with (``env_kwargs.json`` beside it), less
-        the training scenario's: the harness makes its env with them."""
+        the training scenario's: the harness makes its env with them. Without an
+        ``obs_version`` (a model saved by plain SB3, or before ``EVSRM-v1``) the version whose
+        observation fits the model's is written in."""
         stats = Path(vecnormalize) if vecnormalize else path.with_name("vecnormalize.pkl")
         self.normalizer = None
         if stats.is_file():
@@ -103,8 +109,22 @@ class SB3Policy:
         """The base controller, scale and space of a residual agent (``residual.json`` beside
         the model, :mod:`agents.residual`), or None."""
         self.controller = None
-        env = gym.make("EVSRM-v0", **self.env_kwargs)
+        versions = ([self.env_kwargs["obs_version"]] if "obs_version" in self.env_kwargs
+                    else [1, 0])
+        for n, version in enumerate(versions):
+            self.env_kwargs["obs_version"] = version
+            try:
+                self._check_spaces(path)
+                break
+            except ValueError:
+                if n == len(versions) - 1:
+                    raise
+
+    def _check_spaces(self, path: Path) -> None:
+        """Refuses a model whose spaces are not those of its env arguments (and residual)."""
+        env = gym.make(ENV_ID, **self.env_kwargs)
         try:
+            self.controller = None
             if self.residual is not None:  # the base reads the nominal parameters of the args
                 self.controller = ResidualController(self.residual, env.unwrapped)
             spaces = self.controller or env
@@ -207,7 +227,17 @@ def episode_metrics(record: dict[str, np.ndarray]) -> dict[str, Any]:
             "e_cu": float(np.sum(record["e_cu"])),
             "i_rms": float(np.sqrt(np.mean(record["i_rms"] ** 2))),
             "ripple": float(np.mean(record["t_e_ripple"])),
+            "sign_changes": sign_changes(record["i_ref"]),
             "fault": record["fault"]}
+
+
+def sign_changes(i_ref: np.ndarray) -> float:
+    """The share (%) of control periods whose current reference (A) has the opposite sign of
+    the previous period's (motoring ↔ regenerative braking; 0 A counts as neither)."""
+    s = np.sign(np.asarray(i_ref, dtype=float))
+    if s.size < 2:
+        return 0.0
+    return float(100.0 * np.mean(s[1:] * s[:-1] < 0))
 
 
 def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),

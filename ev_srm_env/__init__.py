@@ -5,7 +5,9 @@ The physics core is the compiled plant (:mod:`ev_srm_env.kernels`) of the paper 
 ``shared/paper.md``: a 4-phase 8/6 SRM with nonlinear flux and torque tables, an asymmetric
 half-bridge with hysteresis current control, the shaft and gear coupling, and the longitudinal
 vehicle dynamics. :class:`~ev_srm_env.plant.Plant` drives it from Python, and importing the
-package registers the Gymnasium environment ``EVSRM-v0`` (:class:`~ev_srm_env.env.EVSRMEnv`).
+package registers the Gymnasium environments ``EVSRM-v0`` and ``EVSRM-v1``
+(:class:`~ev_srm_env.env.EVSRMEnv`; v1 observes the reference acceleration and a speed-error
+integral as well).
 """
 
 from gymnasium.envs.registration import register, registry
@@ -21,6 +23,9 @@ __version__ = "0.1.0"
 if "EVSRM-v0" not in registry:
     register(id="EVSRM-v0", entry_point="ev_srm_env.env:EVSRMEnv",
              vector_entry_point="ev_srm_env.vector:EVSRMVectorEnv")
+if "EVSRM-v1" not in registry:  # v0 with the reference acceleration and error integral observed
+    register(id="EVSRM-v1", entry_point="ev_srm_env.env:EVSRMEnv",
+             vector_entry_point="ev_srm_env.vector:EVSRMVectorEnv", kwargs={"obs_version": 1})
 
 __all__ = [
     "PRESETS",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from typing import Any, NamedTuple
 
@@ -11,11 +12,18 @@ import numpy as np
 from gymnasium import spaces
 
 from .kernels import layout as L
-from .kernels.control import control_step, observe, to_physical
+from .kernels.control import control_step, observe, serve_torque, to_physical
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
 from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
+from .steady_state import (
+    BRAKE_THETA_ON_DEG,
+    ControlTables,
+    control_fingerprint,
+    load_control_tables,
+    lut_servo,
+)
 
 DEG = math.pi / 180
 STATE_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "omega_m", "t_e",
@@ -23,12 +31,30 @@ STATE_FIELDS = ("v", "v_ref", "error", "preview_1", "preview_2", "preview_3", "o
 FAULTS = {L.FAULT_NONE: None, L.FAULT_OVERSPEED: "overspeed",
           L.FAULT_BACKWARDS: "runaway_backwards"}
 ACTION_MODES = {"on_current": ("theta_on", "i_ref"),
-                "on_off_current": ("theta_on", "theta_off", "i_ref")}
+                "on_off_current": ("theta_on", "theta_off", "i_ref"),
+                "torque": ("t_cmd",)}
+EXTRA_FIELDS = ("accel_ref", "error_int", "t_ff")  # EVSRM-v1's, after f_load
+ERROR_INT_TAU = 2.0
+"""Time constant (s) of the leaky speed-error integral of ``EVSRM-v1``'s observation."""
+A_SCALE = 1.0
+"""Observation scale of the reference acceleration (m/s²)."""
 HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
                   "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
-                  "offset_deg", "grade")
+                  "offset_deg", "grade", "t_cmd")
 REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
+BRAKE_ON_DEG = BRAKE_THETA_ON_DEG  # θ_on of a braking torque command in the torque mode
+
+
+def _check_weights(weights: dict) -> dict[str, float]:
+    """Reward weights: known keys, finite, ≥ 0; the missing ones 0."""
+    unknown = set(weights) - set(REWARD_TERMS)
+    if unknown:
+        raise ValueError(f"unknown reward_weights {sorted(unknown)}; use {REWARD_TERMS}")
+    if any(not (isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w)
+                and w >= 0) for w in weights.values()):
+        raise ValueError(f"reward_weights must be finite and ≥ 0, got {weights}")
+    return {k: float(weights.get(k, 0.0)) for k in REWARD_TERMS}
 
 
 class PhysicalAction(NamedTuple):
@@ -66,6 +92,16 @@ class EVSRMEnv(gym.Env):
     With ``action_mode="on_off_current"`` the action is ``Box(-1, 1, (3,))``: θ_on, then θ_off
     over ``theta_off_range_deg``, then i_ref.
 
+    With ``action_mode="torque"`` the action is ``Box(-1, 1, (1,))``, a motor torque command
+    T* = action·T_max (T_max = :attr:`t_cmd_max`, the look-up table's largest torque, 4.1 N·m
+    by default). The paper's look-up table (§2.4, ``control_tables``, by default the shipped
+    tables of the preset) serves it: θ_on and i_ref of the least RMS current delivering T* at
+    the present motor speed, θ_off = 25° (the tables'). T* is clipped to what the tables reach
+    at that speed. With ``braking=True`` a negative T* brakes at θ_on = 1° in the mirrored
+    window (below); without it a negative T* coasts. This is the torque interface of the
+    paper's proposed controller, which an agent (or a classical speed loop) then commands.
+    :meth:`torque_to_action` converts N·m to the action.
+
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
     of the period, [period − θ_off, period − θ_on). There the torque is negative: the machine
@@ -79,7 +115,8 @@ class EVSRMEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-4, 4, (11 + n_actions,), float32)``: normalised fields, clipped to the bounds.
+    ``Box(-4, 4, (11 + n_extra + n_actions,), float32)``: normalised fields, clipped to the
+    bounds; ``n_extra`` is 0 for ``EVSRM-v0`` and 3 for ``EVSRM-v1`` (``obs_version=1``).
     ``v_scale`` is 0.6 m/s (eq 8's top speed); ω_scale = GR·v_scale/r; T_scale is the peak
     static torque, 3.3 N·m.
 
@@ -94,7 +131,19 @@ class EVSRMEnv(gym.Env):
     | 8     | i_rms         | RMS phase current, last period (A)        | current limit |
     | 9     | grade         | road grade (rad)                          | 0.1 rad       |
     | 10    | f_load        | extra load force (N)                      | 100 N         |
-    | 11–   | prev action   | previous normalised action (2 or 3)       | 1             |
+    | 11    | accel_ref     | v1: reference acceleration over the next  | 1 m/s²        |
+    |       |               | control period (m/s²; a step reads ±4)    |               |
+    | 12    | error_int     | v1: leaky integral of v_ref − v, τ = 2 s  | v_scale·1 s   |
+    | 13    | t_ff          | v1: the nominal model's feed-forward      | T_scale       |
+    |       |               | torque along the reference (N·m)          |               |
+    | 11+n_extra– | prev action | previous normalised action (1, 2 or 3) | 1            |
+
+    The leaky integral obeys I ← e^(−Δt/τ)·I + Δt·(v_ref − v) after each step (0 at reset):
+    integral action for an agent without memory, bounded under a fault. ``t_ff`` is
+    :func:`ev_srm_env.kernels.control.feedforward_torque`: eq 6 and the drivetrain inverted
+    along the reference, with its slope over the first preview time, the observed grade and
+    extra load, and the nominal parameters (``params``; not the randomised mass or wind), the
+    feed-forward of :class:`agents.baselines.TwoDofPolicy`.
 
     ## Rewards
 
@@ -132,13 +181,19 @@ class EVSRMEnv(gym.Env):
     ``gymnasium.make("EVSRM-v0", scenario="random", control_dt=5e-3, theta_off_deg=25.0,
     theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
     params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=(),
-    action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False)``.
+    action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
+    control_tables=None, obs_version=0)``. ``control_tables`` (a
+    :class:`~ev_srm_env.steady_state.ControlTables` built for this plant) serve the torque
+    mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
     ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
 
     ## Version History
 
+    * v1: the observation gains ``accel_ref``, ``error_int`` and ``t_ff`` (indices 11–13;
+      the previous action moves to 14–). Everything else as v0. ``action_mode="torque"`` is an
+      option of both.
     * v0: initial version (before its first release, the fault penalty of *Rewards* and the
       optional ``error_sq`` term, 0 by default, were added).
     """
@@ -154,6 +209,7 @@ class EVSRMEnv(gym.Env):
                  overspeed_factor: float = 2.0, episode_s: float = 20.0,
                  randomize: tuple[str, ...] = (), action_mode: str = "on_current",
                  theta_off_range_deg: tuple[float, float] = (11.0, 40.0), braking: bool = False,
+                 control_tables: ControlTables | None = None, obs_version: int = 0,
                  render_mode: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
@@ -217,13 +273,18 @@ class EVSRMEnv(gym.Env):
         if not isinstance(braking, bool):
             raise ValueError(f"braking must be True or False, got {braking!r}")
         self.braking = braking
-        weights = dict(reward_weights or {})
-        unknown = set(weights) - set(REWARD_TERMS)
-        if unknown:
-            raise ValueError(f"unknown reward_weights {sorted(unknown)}; use {REWARD_TERMS}")
-        if any(not (math.isfinite(w) and w >= 0) for w in weights.values()):
-            raise ValueError(f"reward_weights must be finite and ≥ 0, got {weights}")
-        self.weights = {k: float(weights.get(k, 0.0)) for k in REWARD_TERMS}
+        self._servo, self._axes = np.zeros((L.N_SERVO, 2, 2)), np.array([0.0, 1.0, 0.0, 1.0])
+        self.t_cmd_max = 0.0
+        """Torque command (N·m) at action +1 in the torque mode (0 in the others)."""
+        if action_mode == "torque":
+            self._init_servo(control_tables)
+        elif control_tables is not None:
+            raise ValueError("control_tables serve action_mode='torque' only")
+        if obs_version not in (0, 1) or isinstance(obs_version, bool):
+            raise ValueError(f"obs_version must be 0 (EVSRM-v0) or 1 (EVSRM-v1), got "
+                             f"{obs_version!r}")
+        self.obs_version = int(obs_version)
+        self.weights = _check_weights(dict(reward_weights or {}))
         self.preview = np.asarray(preview_s, dtype=float)
         if (self.preview.shape != (3,) or not np.all(np.isfinite(self.preview))
                 or not np.all((self.preview > 0) & (self.preview <= 10.0))):
@@ -237,7 +298,8 @@ class EVSRMEnv(gym.Env):
         self.i_max = p.converter.i_max
         self.overspeed_factor = float(overspeed_factor)
         self._set_limits()
-        self.obs_fields = STATE_FIELDS + tuple(f"prev_{n}" for n in ACTION_MODES[action_mode])
+        self.obs_fields = (STATE_FIELDS + (EXTRA_FIELDS if self.obs_version == 1 else ())
+                           + tuple(f"prev_{n}" for n in ACTION_MODES[action_mode]))
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), np.float32)
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(self.obs_fields),),
                                             np.float32)
@@ -250,6 +312,41 @@ class EVSRMEnv(gym.Env):
         self._obs = np.zeros(len(self.obs_fields), dtype=np.float32)
         self._steps = -1  # no episode yet: reset() first
         self._stepped = False
+
+    def _init_servo(self, tables: ControlTables | None) -> None:
+        """The torque mode's servo tables: the look-up table of ``tables`` (default: the
+        shipped ones), checked against this plant, θ_off and θ_on range."""
+        tables = load_control_tables() if tables is None else tables
+        if not isinstance(tables, ControlTables):
+            raise ValueError(f"control_tables must be a ControlTables, got {type(tables)!r}")
+        if not np.allclose(control_fingerprint(self.plant), tables.fingerprint, rtol=1e-9,
+                           atol=0):
+            raise ValueError("control_tables were built for another motor, converter, dt or "
+                             "magnetic tables than this env's plant: build them with "
+                             "ev_srm_env.steady_state.build_control_tables(Plant(params, "
+                             "tables)) and pass control_tables=")
+        if abs(self.theta_off - tables.proposed.theta_off_deg) > 1e-9:
+            raise ValueError(f"action_mode='torque' serves the tables' θ_off = "
+                             f"{tables.proposed.theta_off_deg}°: theta_off_deg must be that, "
+                             f"got {self.theta_off}")
+        self._servo, self._axes = lut_servo(tables)
+        lo, hi = self.theta_on_range
+        used = np.append(tables.lut.theta_on_deg.ravel(), BRAKE_ON_DEG)
+        if used.min() < lo - 1e-9 or used.max() > hi + 1e-9:
+            raise ValueError(f"the tables' θ_on span {used.min()}…{used.max()}° is outside "
+                             f"theta_on_range_deg {self.theta_on_range}")
+        self.t_cmd_max = float(np.max(tables.lut.torque))
+
+    def torque_to_action(self, t_cmd) -> np.ndarray:
+        """The normalised action (float32, shape (1,), or (n, 1) for an array of n) of torque
+        commands (N·m) in ``action_mode="torque"``, clipped into the space."""
+        if self.action_mode != "torque":
+            raise ValueError("torque_to_action needs action_mode='torque'")
+        t = np.asarray(t_cmd, dtype=float)
+        if t.ndim > 1 or not np.isfinite(t).all():
+            raise ValueError(f"torque_to_action: t_cmd must be finite, a scalar or 1-D, got "
+                             f"{t_cmd!r}")
+        return np.clip(t / self.t_cmd_max, -1, 1).astype(np.float32)[..., None]
 
     def _pack_control(self) -> np.ndarray:
         """The control constants of :mod:`ev_srm_env.kernels.control` (layout ``K_*``)."""
@@ -269,7 +366,35 @@ class EVSRMEnv(gym.Env):
         k[L.K_W_CHANGE] = self.weights["action_change"]
         k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
         k[L.K_OBS_LIMIT] = OBS_LIMIT
+        k[L.K_TORQUE] = 1.0 if self.action_mode == "torque" else 0.0
+        k[L.K_T_CMD_MAX] = self.t_cmd_max
+        k[L.K_BRAKE_ON] = BRAKE_ON_DEG
+        k[L.K_N_EXTRA] = len(EXTRA_FIELDS) if self.obs_version == 1 else 0
+        k[L.K_INT_DECAY] = math.exp(-self.control_dt / ERROR_INT_TAU)
+        k[L.K_CONTROL_DT] = self.control_dt
+        k[L.K_A_SCALE] = A_SCALE
+        p = self.base_params  # nominal: the randomised mass and wind stay unknown
+        veh, drv, mot = p.vehicle, p.drivetrain, p.motor
+        gr_r = drv.gear_ratio / veh.r_wheel
+        k[L.K_FF_INERTIA] = (mot.j_m + veh.k_m * veh.mass / gr_r ** 2) * gr_r
+        k[L.K_FF_VISCOUS] = (mot.b_m + drv.k_coupling) * gr_r
+        k[L.K_FF_LEVER] = 1.0 / gr_r
+        k[L.K_FF_AXLE] = veh.b_a / veh.r_wheel ** 2
+        k[L.K_FF_AERO] = 0.5 * veh.rho_air * veh.c_d * veh.a_f
+        k[L.K_FF_MG] = veh.mass * veh.g
+        k[L.K_FF_C0], k[L.K_FF_C1] = veh.c_0, veh.c_1
+        k[L.K_FF_PREVIEW] = float(self.preview[0])
         return k
+
+    def set_reward_weights(self, weights: dict[str, float]) -> None:
+        """Change reward weights (keys of :data:`REWARD_TERMS`; the others keep theirs) from the
+        next step on, e.g. a Lagrange multiplier on ``i_rms`` during training. In a batch the
+        vehicles share the first env's constants, so set it on every env (``env_method``)."""
+        self.weights = _check_weights({**self.weights, **weights})
+        self._k[L.K_W_I_RMS] = self.weights["i_rms"]
+        self._k[L.K_W_RIPPLE] = self.weights["ripple"]
+        self._k[L.K_W_CHANGE] = self.weights["action_change"]
+        self._k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
 
     def _set_limits(self) -> None:
         """Limits and the episode's schedule: the reference, its previews and the disturbances
@@ -278,22 +403,35 @@ class EVSRMEnv(gym.Env):
         self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
         times = np.arange(self.max_steps + 1) * self.control_dt
         speed = self.scenario.speed
-        # rows: v_ref, three previews, f_load, offset, grade (an array: 56 bytes a step)
-        self._schedule = np.column_stack([speed(times), *(speed(times + p) for p in self.preview),
-                                          *self.scenario.disturbances(times)])
+        # rows: v_ref, three previews, f_load, offset, grade, accel (64 bytes a step)
+        v_ref = speed(times)
+        accel = (speed(times + self.control_dt) - v_ref) / self.control_dt
+        self._schedule = np.column_stack([v_ref, *(speed(times + p) for p in self.preview),
+                                          *self.scenario.disturbances(times), accel])
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> PhysicalAction:
         """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]
-        (the control step's own map, :func:`ev_srm_env.kernels.control.to_physical`)."""
+        (the control step's own map, :func:`ev_srm_env.kernels.control.to_physical`; in the
+        torque mode :func:`~ev_srm_env.kernels.control.serve_torque` at the present motor
+        speed)."""
         phys = np.zeros(L.N_PHYSICAL)
-        to_physical(self._k, np.clip(self._check_action(action), -1.0, 1.0), phys)
-        return PhysicalAction(*phys.tolist())
+        a = np.clip(self._check_action(action), -1.0, 1.0)
+        if self.action_mode == "torque":
+            serve_torque(self._servo, self._axes, float(a[0]) * self.t_cmd_max,
+                         self.plant.omega_m, self.braking, BRAKE_ON_DEG, phys)
+            phys[L.A_THETA_OFF] = self.theta_off
+        else:
+            to_physical(self._k, a, phys)
+        return PhysicalAction(*phys[:3].tolist())
 
     def physical_to_action(self, theta_on_deg, i_ref, theta_off_deg=None) -> np.ndarray:
         """Normalised action (float32) of θ_on (deg), i_ref (A) and, in ``on_off_current``
         mode, θ_off (deg); clipped into the space. Scalars give one action of shape (n_act,);
         arrays of shape (n,) give n actions, shape (n, n_act)."""
+        if self.action_mode == "torque":
+            raise ValueError("physical_to_action: in action_mode='torque' the action is a "
+                             "torque command: use torque_to_action")
         if (theta_off_deg is None) != (self.n_act == 2):
             raise ValueError("theta_off_deg is an action (required) only in 'on_off_current' "
                              "mode")
@@ -356,24 +494,26 @@ class EVSRMEnv(gym.Env):
         self.plant.reset(v=0.0, theta=theta0)
         self._prev[:] = 0.0
         self._y[:] = 0.0
-        self._ep[:] = (0.0, self.max_steps, self.v_fault, 0.0)
+        self._ep[:] = 0.0
+        self._ep[L.E_MAX_STEPS], self._ep[L.E_V_FAULT] = self.max_steps, self.v_fault
         self._steps = 0
         self._stepped = False
         self._history, self._trace = [], None
-        return self._observation(), self._info(None, self._schedule[0].tolist()[4:])
+        return self._observation(), self._info(None, self._schedule[0].tolist()[4:7])
 
     def step(self, action):
         if self._steps < 0:
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
-        applied = self._schedule[self._steps].tolist()[4:]  # in force during this step
+        applied = self._schedule[self._steps].tolist()[4:7]  # in force during this step
         plant = self.plant
         trace = (np.zeros((-(-self.n_sub // 10), L.trace_width(plant.phases))) if self.render_mode
                  else plant._no_trace)
         reward, fault, rows, finite = control_step(
             plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
             plant.grid, plant.dt, self.n_sub, self._y, trace, 10 if self.render_mode else 1,
-            self._schedule, self._ep, self._prev, self._k, a, self._phys, self._obs)
+            self._schedule, self._ep, self._prev, self._k, self._servo, self._axes, a, self._phys,
+            self._obs)
         if not finite:
             raise FloatingPointError(f"the plant state became non-finite: {plant.state.tolist()}")
         self._steps += 1
@@ -381,12 +521,12 @@ class EVSRMEnv(gym.Env):
         fault = FAULTS[fault]
         info = self._info(fault, applied)
         y = self._y
-        theta_on, theta_off, i_ref = self._phys.tolist()
+        theta_on, theta_off, i_ref, t_cmd = self._phys.tolist()
         f_load, offset, grade = applied
         self._history.append((self._time, info["v"], info["v_ref"], theta_on, theta_off, i_ref,
                               y[L.Y_T_MEAN], info["t_e_ripple"], y[L.Y_I_RMS], y[L.Y_I_PEAK],
                               y[L.Y_E_DC], y[L.Y_E_CU], info["distance"], f_load, offset / DEG,
-                              grade))
+                              grade, t_cmd))
         if self.render_mode:
             self._trace = trace[:rows]
             if self.render_mode == "human":
@@ -422,9 +562,9 @@ class EVSRMEnv(gym.Env):
                                 "fault": fault, "f_load": f_load, "offset_deg": offset / DEG,
                                 "grade": grade}
         if self._stepped:
-            theta_on, theta_off, i_ref = self._phys.tolist()
+            theta_on, theta_off, i_ref, t_cmd = self._phys.tolist()
             y = self._y.tolist()
-            info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref,
+            info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref, t_cmd=t_cmd,
                         t_e_mean=y[L.Y_T_MEAN], t_e_ripple=y[L.Y_T_MAX] - y[L.Y_T_MIN],
                         i_rms=y[L.Y_I_RMS], i_peak=y[L.Y_I_PEAK], e_dc=y[L.Y_E_DC],
                         e_cu=y[L.Y_E_CU], distance_step=y[L.Y_DIST])

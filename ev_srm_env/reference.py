@@ -8,6 +8,9 @@ converter's angle shift and the grade are piecewise constant. Scenarios so far:
 * :func:`paper_braking`: the paper's Table 2, 15 s;
 * :func:`ece15`, :func:`eudc`, :func:`nedc`: the regulation cycles, from their breakpoints,
   scaled to the vehicle;
+* :func:`udds`, :func:`hwfet`, :func:`us06` (US EPA) and :func:`wltc3b` (UN GTR No. 15, class
+  3b): the regulation cycles sampled each second, from the package data
+  ``ev_srm_env/data/cycles/*.csv`` (checksummed, see :func:`read_cycle_csv`), scaled alike;
 * :func:`from_arrays` and :func:`from_csv`: a user's own speed profile.
 
 * :func:`random_scenario`: seeded random profiles within the vehicle's limits (steps, ramps,
@@ -17,8 +20,12 @@ converter's angle shift and the grade are piecewise constant. Scenarios so far:
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.resources
 import math
 import os
+import re
 from typing import NamedTuple
 
 import numpy as np
@@ -181,13 +188,18 @@ _EUDC = ((0, 0), (20, 0), (25, 15), (27, 15), (36, 35), (38, 35), (46, 50), (48,
          (336, 120), (346, 120), (362, 80), (370, 50), (380, 0), (400, 0))
 
 
-def _regulation(name: str, points, v_top: float, speed_scale: float | None,
-                time_scale: float | None) -> Scenario:
-    """The cycle scaled: v(t) = k_v·v_reg(t/k_t), with k_v = ``speed_scale`` (default: the
-    cycle's top speed maps to ``v_top`` m/s) and k_t = ``time_scale`` (default k_v, kinematic
-    scaling, which keeps the regulation's accelerations)."""
+def _kmh_points(points) -> tuple[np.ndarray, np.ndarray]:
+    """(time s, speed km/h) breakpoints as arrays of time (s) and speed (m/s)."""
     t, v_kmh = np.array(points, dtype=float).T
-    v = v_kmh / 3.6
+    return t, v_kmh / 3.6
+
+
+def _regulation(name: str, t: np.ndarray, v: np.ndarray, v_top: float,
+                speed_scale: float | None, time_scale: float | None) -> Scenario:
+    """The cycle of times ``t`` (s) and speeds ``v`` (m/s) scaled: v(t) = k_v·v_reg(t/k_t), with
+    k_v = ``speed_scale`` (default: the cycle's top speed maps to ``v_top`` m/s) and
+    k_t = ``time_scale`` (default k_v, kinematic scaling, which keeps the regulation's
+    accelerations). The duration is the cycle's last time, scaled."""
     k_v = v_top / v.max() if speed_scale is None else float(speed_scale)
     k_t = k_v if time_scale is None else float(time_scale)
     if not (math.isfinite(k_v) and k_v > 0 and math.isfinite(k_t) and k_t > 0):
@@ -200,13 +212,13 @@ def ece15(v_top: float = 0.6, speed_scale: float | None = None,
           time_scale: float | None = None) -> Scenario:
     """ECE-15 urban cycle (195 s, 1.013 km, 50 km/h in the regulation), scaled to the vehicle:
     by default 50 km/h becomes ``v_top`` (eq 8's 0.6 m/s) and time scales alike (kinematic)."""
-    return _regulation("ece15", _ECE15, v_top, speed_scale, time_scale)
+    return _regulation("ece15", *_kmh_points(_ECE15), v_top, speed_scale, time_scale)
 
 
 def eudc(v_top: float = 0.6, speed_scale: float | None = None,
          time_scale: float | None = None) -> Scenario:
     """EUDC extra-urban cycle (400 s, 6.955 km, 120 km/h), scaled as :func:`ece15`."""
-    return _regulation("eudc", _EUDC, v_top, speed_scale, time_scale)
+    return _regulation("eudc", *_kmh_points(_EUDC), v_top, speed_scale, time_scale)
 
 
 def nedc(v_top: float = 0.6, speed_scale: float | None = None,
@@ -216,7 +228,97 @@ def nedc(v_top: float = 0.6, speed_scale: float | None = None,
     for n in range(4):
         points += [(t + 195 * n, v) for t, v in _ECE15[(1 if n else 0):]]
     points += [(t + 780, v) for t, v in _EUDC[1:]]
-    return _regulation("nedc", points, v_top, speed_scale, time_scale)
+    return _regulation("nedc", *_kmh_points(points), v_top, speed_scale, time_scale)
+
+
+# --- regulation cycles sampled each second: package data ev_srm_env/data/cycles/*.csv ----------
+# Each file has '#' comment lines naming its source, licence and checksums ('# key: value'), then
+# the header 'time_s,speed_mps' and one row per second, the source's numbers verbatim.
+_KEY = re.compile(r"#\s?(\w+):\s*(.*)")
+
+
+def _parse_cycle(text: str, origin: str) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and speeds (m/s) of a cycle file's text; ``origin`` names the file in errors.
+    The rows must hash to the comment header's ``data_sha256``: SHA-256 of the rows after the
+    header line, UTF-8, each ending in a line feed (a CRLF checkout hashes the same)."""
+    lines = [line.rstrip("\r") for line in text.split("\n")]
+    meta: dict[str, str] = {}
+    k = 0
+    while k < len(lines) and lines[k].startswith("#"):
+        match = _KEY.fullmatch(lines[k])
+        if match:
+            meta[match[1]] = match[2].strip()
+        k += 1
+    if k == len(lines) or lines[k].replace(" ", "") != "time_s,speed_mps":
+        got = lines[k] if k < len(lines) else "end of file"
+        raise ValueError(f"{origin}: after the comments the header must be 'time_s,speed_mps', "
+                         f"got {got!r}")
+    rows = [line for line in lines[k + 1:] if line.strip()]
+    expected = meta.get("data_sha256")
+    if expected is None:
+        raise ValueError(f"{origin}: no '# data_sha256: <hex>' line in the comment header")
+    digest = hashlib.sha256("".join(row + "\n" for row in rows).encode("utf-8")).hexdigest()
+    if digest != expected.lower():
+        raise ValueError(f"{origin}: data rows fail their checksum (data_sha256 {expected}, the "
+                         f"rows hash to {digest}); the file is corrupted or was edited")
+    try:
+        data = np.array([[float(x) for x in row.split(",")] for row in rows], dtype=float)
+    except ValueError as exc:
+        raise ValueError(f"{origin}: unreadable numbers: {exc}") from None
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != 2:
+        raise ValueError(f"{origin}: needs at least 2 rows of 2 columns (time_s, speed_mps)")
+    t, v = data[:, 0].copy(), data[:, 1].copy()
+    if not (np.all(np.isfinite(data)) and t[0] == 0.0 and np.all(np.diff(t) > 0)
+            and np.all(v >= 0)):
+        raise ValueError(f"{origin}: times must start at 0 s and increase, speeds be finite and "
+                         f"≥ 0 m/s")
+    t.flags.writeable = v.flags.writeable = False  # cached arrays: shared by every caller
+    return t, v
+
+
+def read_cycle_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and speeds (m/s) of a checksummed cycle file like the package's
+    ``data/cycles/*.csv``. Raises ``ValueError`` naming the file if its header is malformed or
+    its data rows do not match the ``data_sha256`` of its comment header."""
+    path = os.fspath(path)
+    with open(path, encoding="utf-8") as fh:
+        return _parse_cycle(fh.read(), path)
+
+
+@functools.lru_cache(maxsize=8)  # the four files, with room for more
+def _packaged_cycle(filename: str) -> tuple[np.ndarray, np.ndarray]:
+    """A package data cycle, read and verified once per process (env resets reuse it)."""
+    resource = importlib.resources.files("ev_srm_env") / "data" / "cycles" / filename
+    return _parse_cycle(resource.read_text(encoding="utf-8"), f"ev_srm_env/data/cycles/{filename}")
+
+
+def udds(v_top: float = 0.6, speed_scale: float | None = None,
+         time_scale: float | None = None) -> Scenario:
+    """US EPA UDDS urban cycle (FTP-72: 1369 s, 11.99 km, 91.25 km/h in the regulation), scaled
+    as :func:`ece15`: by default 91.25 km/h becomes ``v_top`` m/s, 1369 s become 32.4 s."""
+    return _regulation("udds", *_packaged_cycle("udds.csv"), v_top, speed_scale, time_scale)
+
+
+def hwfet(v_top: float = 0.6, speed_scale: float | None = None,
+          time_scale: float | None = None) -> Scenario:
+    """US EPA HWFET highway cycle (765 s, 16.45 km as EPA states it, 10.26 mi = 16.51 km, which
+    the data give; 96.4 km/h), scaled as :func:`ece15`: by default 765 s become 17.1 s."""
+    return _regulation("hwfet", *_packaged_cycle("hwfet.csv"), v_top, speed_scale, time_scale)
+
+
+def us06(v_top: float = 0.6, speed_scale: float | None = None,
+         time_scale: float | None = None) -> Scenario:
+    """US EPA US06 aggressive cycle (600 s with the final stop, 596 s of driving; 8.01 mi =
+    12.89 km, often quoted as 12.8 km; 129.2 km/h; peak acceleration 3.76 m/s²), scaled as
+    :func:`ece15`: by default 600 s become 10.0 s, still at 3.76 m/s²."""
+    return _regulation("us06", *_packaged_cycle("us06.csv"), v_top, speed_scale, time_scale)
+
+
+def wltc3b(v_top: float = 0.6, speed_scale: float | None = None,
+           time_scale: float | None = None) -> Scenario:
+    """WLTC class 3b of UN GTR No. 15, low + medium + high + extra-high phases (1800 s,
+    23.27 km, 131.3 km/h), scaled as :func:`ece15`: by default 1800 s become 29.6 s."""
+    return _regulation("wltc3b", *_packaged_cycle("wltc3b.csv"), v_top, speed_scale, time_scale)
 
 
 RANDOMIZE = ("grade", "load", "wind", "mass", "shift")
@@ -289,7 +391,8 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
 
 
 SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking, "ece15": ece15,
-             "eudc": eudc, "nedc": nedc}
+             "eudc": eudc, "nedc": nedc, "udds": udds, "hwfet": hwfet, "us06": us06,
+             "wltc3b": wltc3b}
 
 
 def get_scenario(name: str) -> Scenario:

@@ -259,6 +259,40 @@ def load_control_tables(path=None) -> ControlTables:
                              part(TurnOnTable, "lut"), z["fingerprint"])
 
 
+def braking_table(res: SweepResult, torque_cmd) -> TurnOnTable:
+    """:func:`select_turn_on` of a braking sweep (negative torques), with the braking torques
+    as magnitudes: the least-RMS-current i_ref of each braking torque command (N·m, ≥ 0)."""
+    return select_turn_on(res._replace(torque=-res.torque), torque_cmd)
+
+
+def servo_arrays(motoring: TurnOnTable, braking: TurnOnTable) -> tuple[np.ndarray, np.ndarray]:
+    """The tables of :func:`ev_srm_env.kernels.control.serve_torque`: ``servo`` of shape
+    (N_SERVO, speeds, torques), rows ``SV_*`` of :mod:`ev_srm_env.kernels.layout` (motoring
+    θ_on and i_ref, braking i_ref, the torques each delivers), and ``axes``, the speeds (rpm)
+    then the torque commands (N·m). Both tables must share their axes."""
+    if not (np.array_equal(motoring.speed_rpm, braking.speed_rpm)
+            and np.array_equal(motoring.torque_cmd, braking.torque_cmd)):
+        raise ValueError("the motoring and braking tables must share their speed and torque "
+                         "axes")
+    for name in ("speed_rpm", "torque_cmd"):
+        axis = getattr(motoring, name)
+        if axis.ndim != 1 or axis.size < 2 or not np.all(np.diff(axis) > 0):
+            raise ValueError(f"the table's {name} axis must increase, with at least 2 values")
+    servo = np.stack([motoring.theta_on_deg, motoring.i_ref, braking.i_ref, motoring.torque,
+                      braking.torque]).astype(float)
+    if not np.all(np.isfinite(servo)):
+        raise ValueError("the servo tables contain non-finite values")
+    return servo, np.concatenate([motoring.speed_rpm, motoring.torque_cmd]).astype(float)
+
+
+def lut_servo(tables: ControlTables) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`servo_arrays` of the paper's proposed controller: its look-up table for motoring,
+    and for braking the least-current i_ref of its mirrored window at θ_on =
+    :data:`BRAKE_THETA_ON_DEG` (what ``EVSRMEnv(action_mode="torque")`` and
+    :class:`agents.baselines.LookupTablePolicy` serve)."""
+    return servo_arrays(tables.lut, braking_table(tables.proposed_brake, tables.lut.torque_cmd))
+
+
 def envelope(res: SweepResult) -> tuple[np.ndarray, np.ndarray]:
     """The torque (N·m) and mechanical power (W) envelope against speed: at each speed of
     ``res`` the largest mean torque over its angles and currents."""

@@ -27,8 +27,8 @@ from .kernels import layout as L
 from .kernels.control import control_steps, control_steps_parallel
 
 INFO_FIELDS = ("time", "v", "v_ref", "omega_m", "distance", "theta_on_deg", "theta_off_deg",
-               "i_ref", "t_e_mean", "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "f_load",
-               "offset_deg", "grade")
+               "i_ref", "t_cmd", "t_e_mean", "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu",
+               "f_load", "offset_deg", "grade")
 """The arrays of a batch step's ``info`` (as in the single env's ``info``), plus ``fault``."""
 
 
@@ -62,6 +62,7 @@ class EVSRMBatch:
         plant = first.plant
         self._tables = (plant.tables.current, plant.tables.torque, plant.grid, plant.dt,
                         first.n_sub)
+        self._servo = (first._servo, first._axes)
         self.control_dt = first.control_dt
         self.n_act = first.n_act
         self.k = first._k  # the control constants: the same for every vehicle
@@ -107,8 +108,8 @@ class EVSRMBatch:
                              f"got {a[bad].tolist()}")
         i_table, t_table, grid, dt, n_sub = self._tables
         self._kernel(self.x, self.c, self.p, i_table, t_table, grid, dt, n_sub, self.y,
-                     self.sched, self.ep, self.prev, self.k, a, active, self.phys, self.obs,
-                     self.rewards, self.faults, self.finite)
+                     self.sched, self.ep, self.prev, self.k, *self._servo, a, active, self.phys,
+                     self.obs, self.rewards, self.faults, self.finite)
         if not self.finite[active].all():
             broken = np.nonzero(active & ~self.finite)[0].tolist()
             raise FloatingPointError(f"the plant state of sub-envs {broken} became non-finite")
@@ -125,7 +126,8 @@ class EVSRMBatch:
             "distance": self.ep[:, L.E_DISTANCE].copy(),
             "theta_on_deg": self.phys[:, L.A_THETA_ON].copy(),
             "theta_off_deg": self.phys[:, L.A_THETA_OFF].copy(),
-            "i_ref": self.phys[:, L.A_I_REF].copy(), "t_e_mean": y[:, L.Y_T_MEAN].copy(),
+            "i_ref": self.phys[:, L.A_I_REF].copy(), "t_cmd": self.phys[:, L.A_T_CMD].copy(),
+            "t_e_mean": y[:, L.Y_T_MEAN].copy(),
             "t_e_ripple": y[:, L.Y_T_MAX] - y[:, L.Y_T_MIN], "i_rms": y[:, L.Y_I_RMS].copy(),
             "i_peak": y[:, L.Y_I_PEAK].copy(), "e_dc": y[:, L.Y_E_DC].copy(),
             "e_cu": y[:, L.Y_E_CU].copy(), "f_load": applied[:, L.S_F_LOAD],

@@ -104,7 +104,7 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
         for _ in range(steps):
             control_step(pl.state, pl.cmd, pl.p, pl.tables.current, pl.tables.torque, pl.grid,
                          pl.dt, env.n_sub, env._y, pl._no_trace, 1, env._schedule, env._ep,
-                         env._prev, env._k, a, env._phys, env._obs)
+                         env._prev, env._k, env._servo, env._axes, a, env._phys, env._obs)
         best[1] = min(best[1], (time.perf_counter() - t0) / steps)
         env.reset(seed=0)
         env_module.control_step = lambda *args: (0.0, 0, 0, True)

@@ -1,103 +1,216 @@
-"""The shipped trained agent beside the paper's two controllers (part of ``scripts/demo.sh``).
+"""The benchmark: the shipped agent against the strongest classical controllers, on the test
+split (part of ``scripts/demo.sh``).
 
-    python scripts/compare_agent.py
-    python scripts/compare_agent.py --agent runs/EVSRM-v0__ppo__0/best/best_model.zip \
-        --randomize grade,load,shift,mass,wind --out results/candidate
+    python scripts/compare_agent.py                    # the table: results/benchmark.md / .csv
+    python scripts/compare_agent.py --pareto           # and the Pareto figure results/pareto.png
+    python scripts/compare_agent.py --agent runs/EVSRM-v1__ppo__0/best/best_model.zip \
+        --split validation --out results/candidate     # a candidate, on the validation split
 
-Runs the normal (``fixed``) and proposed (``lut``) controllers, the proposed one with a
-reference preview in its speed loop (a stronger classical baseline, not the paper's) and the
-shipped agent (``agents/trained/EVSRM-v0``, or ``--agent``) through one harness on ``paper_cycle``,
-``paper_braking`` and the scaled ECE-15 for seeds 0–2, and on random profiles with the
-training's domain randomisation from seeds 1000–1004, which training never used. Writes
-``results/agent_metrics.md`` / ``.csv`` and ``results/agent.png``, and prints the goal check: at
-least 30 % lower speed RMSE than the look-up-table controller at no more copper loss, and no
-fault, scenario by scenario.
+Runs the paper's two controllers (``fixed``, ``lut``), the two stronger classical ones
+(``lut_preview``, ``lut_2dof``, tuned on the validation split) and the agent (``--agent``, the
+shipped one by default; repeat it to compare several) through one harness on every episode of
+the split (:mod:`ev_srm_env.splits`; the test split by default, which nothing was tuned on).
+Per scenario the reference is the classical controller with the least speed RMSE, and the goal
+is the issue's: the agent's RMSE at most 0.75 × the reference's, at no more copper loss, and no
+fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent_metrics.md`` / ``.csv``
+(every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto`` also
+``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the classical
+controllers over their preview weight and feed-forward gain, and the agents.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import sys
 import time
 from pathlib import Path
 
-from agents.baselines import LookupTablePolicy
+import numpy as np
+
+from agents.baselines import CLASSICAL, TUNED, PreviewLookupTablePolicy, TwoDofPolicy
 from agents.evaluate import SHIPPED_AGENT, evaluate, make_env, write_table
+from ev_srm_env.splits import SPLITS
 
 ROOT = Path(__file__).resolve().parents[1]
-PREVIEW = 0.3
-"""The preview weight of the stronger classical baseline (``LookupTablePolicy(preview=…)``)."""
+LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT (paper)",
+          "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)"}
+GOAL_RMSE = 0.75
+"""The goal: the agent's speed RMSE at most this fraction of the best classical controller's."""
+PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4, 0.6)),
+          "lut_2dof": ("k_ff", (0.0, 0.4, 0.7, 1.0, 1.3))}
+"""The settings the Pareto figure sweeps (the others at their tuned values)."""
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "results", help="output folder")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
-                    help="seeds of the paper scenarios and ECE-15")
-    ap.add_argument("--random-seeds", type=int, nargs="+", default=list(range(1000, 1005)),
-                    help="seeds of the random profiles (never used in training)")
-    ap.add_argument("--agent", type=Path, default=SHIPPED_AGENT,
-                    help="the agent's model file, with vecnormalize.pkl and env_kwargs.json "
-                         "beside it (default: the shipped agent)")
-    ap.add_argument("--randomize", default=None,
-                    help="domain randomisation of the random profiles, comma-separated "
-                         "(default: the training's, from training.json beside the model)")
-    args = ap.parse_args(argv)
-    if not args.agent.is_file():
-        ap.error(f"--agent: no model file at {args.agent}")
-    info_file = args.agent.parent / "training.json"
-    training = json.loads(info_file.read_text()) if info_file.is_file() else None
-    if args.randomize is None and training is None:
-        ap.error(f"--randomize is needed: no training.json beside {args.agent}")
-    randomize = (training["randomize"] if args.randomize is None
-                 else [r for r in args.randomize.split(",") if r])
-    preview = LookupTablePolicy(make_env("lut"), preview=PREVIEW)
-    policies = {"fixed": ("fixed", "normal controller"),
-                "lut": ("lut", "proposed controller (LUT)"),
-                "preview": (preview, f"LUT with preview (w = {PREVIEW})"),
-                "agent": (str(args.agent), "trained agent")}
+def run_split(policy, split) -> dict[str, tuple[dict, list]]:
+    """``{scenario: (metrics, records)}`` of ``policy`` over every job of ``split``."""
+    return {scenario: evaluate(policy, scenario, seeds=seeds, env_kwargs=kwargs)
+            for scenario, seeds, kwargs in split.jobs()}
+
+
+def goal_rows(results: dict, agent: str) -> list[dict]:
+    """Per scenario: the best classical controller and the agent's figures against it."""
+    rows = []
+    for scenario in results[CLASSICAL[0]]:
+        best = min(CLASSICAL, key=lambda n: results[n][scenario][0]["rmse"])
+        b, a = results[best][scenario][0], results[agent][scenario][0]
+        meets = (a["rmse"] <= GOAL_RMSE * b["rmse"] and a["e_cu"] <= b["e_cu"]
+                 and not a["faults"])
+        rows.append({"scenario": scenario, "best_classical": best, "classical_rmse": b["rmse"],
+                     "classical_e_cu": b["e_cu"], "classical_faults": b["faults"],
+                     "agent_rmse": a["rmse"], "agent_e_cu": a["e_cu"],
+                     "agent_faults": a["faults"], "rmse_ratio": a["rmse"] / b["rmse"],
+                     "copper_ratio": a["e_cu"] / b["e_cu"],
+                     "agent_sign_changes": a["sign_changes"],
+                     "classical_sign_changes": b["sign_changes"], "episodes": a["seeds"],
+                     "goal": "meets" if meets else "misses"})
+    return rows
+
+
+def write_goal_table(rows: list[dict], md: Path, csv_path: Path, split: str,
+                     agent: str) -> str:
+    head = ("| scenario | best classical | its RMSE (m/s) | its copper (J) | agent RMSE (m/s) "
+            "| agent copper (J) | RMSE ratio | copper ratio | faults (agent / classical) "
+            "| motoring↔braking switches (agent / classical, % of periods) | goal |")
+    lines = [f"Split `{split}`, agent `{agent}`; goal: RMSE ≤ {GOAL_RMSE} × the best classical "
+             f"controller's, copper loss ≤ its, no fault (`python scripts/compare_agent.py`).",
+             "", head, "|" + "---|" * 11]
+    for r in rows:
+        lines.append(
+            f"| {r['scenario']} | {r['best_classical']} | {r['classical_rmse']:.4f} | "
+            f"{r['classical_e_cu']:.1f} | {r['agent_rmse']:.4f} | {r['agent_e_cu']:.1f} | "
+            f"{r['rmse_ratio']:.2f} | {r['copper_ratio']:.2f} | {r['agent_faults']} / "
+            f"{r['classical_faults']} of {r['episodes']} | {r['agent_sign_changes']:.1f} / "
+            f"{r['classical_sign_changes']:.1f} | {r['goal']} |")
+    text = "\n".join(lines) + "\n"
+    md.write_text(text)
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return text
+
+
+def pareto(split, agents: dict[str, dict], out: Path) -> None:
+    """The Pareto figure: speed RMSE against copper loss per scenario of ``split``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    jobs = [(sc, args.seeds, {}) for sc in ("paper_cycle", "paper_braking", "ece15")]
-    jobs.append(("random", args.random_seeds, {"randomize": randomize}))
+    env = make_env("lut")
+    classes = {"lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy}
+    points = []  # (controller, setting, scenario, rmse, e_cu, faults)
+    for name, (key, values) in PARETO.items():
+        for value in values:
+            print(f"pareto: {name} {key} = {value}", flush=True)
+            res = run_split(classes[name](env, **{key: value}), split)
+            points += [(name, f"{key}={value:g}", s, m["rmse"], m["e_cu"], m["faults"])
+                       for s, (m, _) in res.items()]
+    lut = run_split("lut", split)
+    points += [("lut", "", s, m["rmse"], m["e_cu"], m["faults"]) for s, (m, _) in lut.items()]
+    for label, res in agents.items():
+        points += [(label, "", s, m["rmse"], m["e_cu"], m["faults"]) for s, (m, _) in res.items()]
+    with open(out / "pareto.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["controller", "setting", "scenario", "rmse", "e_cu", "faults"])
+        w.writerows(points)
+    scenarios = list(lut)
+    fig, axes = plt.subplots(2, (len(scenarios) + 1) // 2, figsize=(4 * ((len(scenarios) + 1)
+                                                                         // 2), 7))
+    for ax, scenario in zip(axes.ravel(), scenarios, strict=False):
+        for name, style in (("lut_preview", "o-"), ("lut_2dof", "s-")):
+            pts = [p for p in points if p[0] == name and p[2] == scenario]
+            ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
+                    label=f"{name} ({PARETO[name][0]})")
+        for p in points:
+            if p[2] == scenario and p[0] not in PARETO:
+                ax.plot(p[4], p[3], "k^" if p[0] == "lut" else "r*", ms=9 if p[0] != "lut"
+                        else 7, label=p[0])
+        ax.set(title=scenario, xlabel="copper loss (J)", ylabel="speed RMSE (m/s)")
+        ax.grid(alpha=0.3)
+    axes.ravel()[0].legend(fontsize=7)
+    for ax in axes.ravel()[len(scenarios):]:
+        ax.axis("off")
+    fig.suptitle(f"Speed RMSE against copper loss, {split.name} split "
+                 "(python scripts/compare_agent.py --pareto)")
+    fig.tight_layout()
+    fig.savefig(out / "pareto.png", dpi=80)
+    plt.close(fig)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "results", help="output folder")
+    ap.add_argument("--split", default="test", choices=sorted(set(SPLITS) - {"train"}),
+                    help="the split to evaluate on (default: test)")
+    ap.add_argument("--agent", type=Path, action="append", default=None,
+                    help="a model file with vecnormalize.pkl and env_kwargs.json beside it "
+                         "(repeatable; default: the shipped agent); the goal table is the "
+                         "first's")
+    ap.add_argument("--pareto", action="store_true", help="also sweep the classical "
+                    "controllers' settings and draw the Pareto figure (a few minutes)")
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    agents = args.agent or [SHIPPED_AGENT]
+    for path in agents:
+        if not path.is_file():
+            ap.error(f"--agent: no model file at {path}")
+    split = SPLITS[args.split]
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rows, results = [], {}
-    fig, ax = plt.subplots(3, 1, figsize=(9, 9))
-    for n, (scenario, seeds, kwargs) in enumerate(jobs):
-        for key, (pol, label) in policies.items():
-            metrics, records = evaluate(pol, scenario, seeds=seeds, env_kwargs=kwargs)
-            results[key, scenario] = metrics
-            rows.append((label, scenario, metrics))
-            if n < 3:
-                ax[n].plot(records[0]["time"], records[0]["v"], lw=1, label=label)
-        if n < 3:
-            ax[n].plot(records[0]["time"], records[0]["v_ref"], "k--", lw=1, label="reference")
-            ax[n].set(title=f"{scenario}, seed {seeds[0]}", xlabel="time (s)",
-                      ylabel="speed (m/s)")
-            ax[n].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(args.out / "agent.png", dpi=80)
-    plt.close(fig)
-    print(write_table(rows, args.out / "agent_metrics.md", args.out / "agent_metrics.csv"))
-    if training is not None:
-        print(f"agent: {training['algo']} for {training['timesteps']} steps in "
-              f"{training['minutes']:.0f} min ({training['command']})")
-    for scenario, _, _ in jobs:
-        a, b = results["agent", scenario], results["lut", scenario]
-        cut = 1 - a["rmse"] / b["rmse"]
-        verdict = ("meets" if cut >= 0.3 and a["e_cu"] <= b["e_cu"] and not a["faults"]
-                   else "misses")
-        change = f"{100 * cut:.0f} % lower" if cut >= 0 else f"{-100 * cut:.0f} % higher"
-        print(f"{scenario}: RMSE {a['rmse']:.4f} vs {b['rmse']:.4f} m/s ({change}), copper "
-              f"loss {a['e_cu']:.1f} vs {b['e_cu']:.1f} J, {a['faults']} faults in "
-              f"{a['seeds']} episodes: {verdict} the goal")
-    print(f"in {time.perf_counter() - t0:.0f} s")
+    results = {}
+    for name in ("fixed", *CLASSICAL):
+        print(f"{name} on the {split.name} split", flush=True)
+        results[name] = run_split(name, split)
+    labels = {}
+    for n, path in enumerate(agents):
+        label = "agent" if n == 0 else f"agent {n + 1} ({path.parent.name})"
+        print(f"{label}: {path}", flush=True)
+        results[label] = run_split(str(path), split)
+        labels[label] = path
+    rows = [(LABELS.get(name, name), scenario, res[scenario][0])
+            for name, res in results.items() for scenario in res]
+    write_table(rows, args.out / "agent_metrics.md", args.out / "agent_metrics.csv")
+    agent_path = agents[0]
+    shown = (agent_path.relative_to(ROOT) if agent_path.is_relative_to(ROOT) else agent_path)
+    goal = goal_rows(results, "agent")
+    print(write_goal_table(goal, args.out / "benchmark.md", args.out / "benchmark.csv",
+                           split.name, str(shown)))
+    print(f"tuned classical settings: {json.dumps(TUNED)}")
+    _traces(results, split, args.out)
+    if args.pareto:
+        pareto(split, {label: results[label] for label in labels}, args.out)
+    met = sum(r["goal"] == "meets" for r in goal)
+    print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _traces(results: dict, split, out: Path) -> None:
+    """Speed against reference, first seed, on up to three scenarios of the split."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = [s for s, _, _ in split.jobs()][:3] if split.name != "test" else [
+        "us06", "paper_braking", "random"]
+    fig, axes = plt.subplots(len(scenarios), 1, figsize=(9, 3 * len(scenarios)))
+    for ax, scenario in zip(np.atleast_1d(axes), scenarios, strict=True):
+        for name in ("lut", "lut_2dof", "agent"):
+            rec = results[name][scenario][1][0]
+            ax.plot(rec["time"], rec["v"], lw=1, label=LABELS.get(name, name))
+        ax.plot(rec["time"], rec["v_ref"], "k--", lw=1, label="reference")
+        ax.set(title=f"{scenario}, first seed", xlabel="time (s)", ylabel="speed (m/s)")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "agent.png", dpi=80)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

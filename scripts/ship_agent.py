@@ -1,11 +1,12 @@
-"""Ship a trained run's best model as the project's agent (``agents/trained/EVSRM-v0``).
+"""Ship a trained run's best model as the project's agent (``agents/trained/EVSRM-v1``).
 
-    python scripts/ship_agent.py runs/EVSRM-v0__ppo__0
+    python scripts/ship_agent.py runs/EVSRM-v1__ppo__0
 
 Copies ``best/best_model.zip`` with its ``vecnormalize.pkl``, ``env_kwargs.json`` and, for a
 residual agent, ``residual.json``, and writes
 ``training.json``: the algorithm, the steps and wall time of the training, the step of the best
-evaluation, the domain randomisation and the command that trained it.
+validation (the model selection's, on the validation split), the domain randomisation and the
+command that trained it.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", type=Path, help="a run folder of scripts/train.py")
-    ap.add_argument("--out", type=Path, default=ROOT / "agents" / "trained" / "EVSRM-v0")
+    ap.add_argument("--out", type=Path, default=ROOT / "agents" / "trained" / "EVSRM-v1")
     args = ap.parse_args(argv)
     saved = json.loads((args.run / "args.json").read_text())
     timing = json.loads((args.run / "final" / "timing.json").read_text())
@@ -53,7 +54,8 @@ def main(argv=None) -> int:
     training = {"algo": saved["args"]["algo"], "timesteps": timing["timesteps"],
                 "minutes": round(timing["seconds"] / 60, 1),
                 "best_at_step": int(evals["timesteps"][best]),
-                "best_eval_reward": float(evals["results"][best].mean()),
+                "best_validation_score": -float(evals["results"][best].mean()),
+                "env_id": "EVSRM-v1",
                 "randomize": [r for r in saved["args"]["randomize"].split(",") if r],
                 "n_envs": saved["n_envs"], "hyperparams": saved["hyperparams"],
                 "command": command,

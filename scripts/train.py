@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV_ID = "EVSRM-v0"
+ENV_ID = "EVSRM-v1"
 ALGOS = ("ppo", "sac", "td3")
 NOT_ALGO_KWARGS = ("n_timesteps", "policy", "normalize", "n_envs", "noise_type", "noise_std")
 
@@ -56,11 +56,19 @@ class Args:
         "help": "JSON overriding the file's hyperparameters, e.g. '{\"learning_starts\": 100}'"})
     env_kwargs: str = field(default="{}", metadata={
         "help": "JSON of EVSRM-v0 arguments, e.g. '{\"reward_weights\": {\"i_rms\": 0.05}}'"})
-    randomize: str = field(default="grade,load,mass,wind", metadata={
-        "help": "domain randomisation of the random scenario (comma-separated, '' for none)"})
-    eval_scenarios: str = field(default="paper_cycle,paper_braking,ece15", metadata={
-        "help": "held-out scenarios of the evaluation callback (one episode each)"})
-    eval_freq: int = field(default=25_000, metadata={"help": "env steps between evaluations"})
+    randomize: str = field(default="grade,load,shift,mass,wind", metadata={
+        "help": "domain randomisation of the random scenario (comma-separated, '' for none; "
+                "the training split's: all five)"})
+    eval_freq: int = field(default=500_000, metadata={
+        "help": "env steps between validations (the validation split, ev_srm_env.splits)"})
+    copper_budget: float = field(default=0.0, metadata={
+        "help": "copper loss as a constraint: the budget as a fraction of --budget-reference's "
+                "cost on training profiles, enforced by a Lagrange multiplier on the i_rms "
+                "reward weight (agents/callbacks.py); 0: a fixed weight"})
+    budget_reference: str = field(default="lut_2dof", metadata={
+        "help": "the classical controller whose copper loss sets the budget"})
+    lagrange_lr: float = field(default=0.05, metadata={
+        "help": "the multiplier's step per rollout per unit of relative excess"})
     checkpoint_freq: int = field(default=100_000, metadata={"help": "env steps between saves"})
     max_minutes: int = field(default=0, metadata={
         "help": "stop after this many minutes of training (0: no limit)"})
@@ -102,6 +110,13 @@ def parse_args(argv=None) -> Args:
     args = Args(**vars(ap.parse_args(argv)))
     if args.algo not in ALGOS:
         raise SystemExit(f"--algo must be one of {ALGOS}, got {args.algo!r}")
+    from ev_srm_env.splits import TRAIN_SEED_LIMIT
+
+    if not 0 <= args.seed < TRAIN_SEED_LIMIT - 64:
+        raise SystemExit(f"--seed must be in [0, {TRAIN_SEED_LIMIT - 64}): the training "
+                         f"split's seeds (ev_srm_env.splits) end at {TRAIN_SEED_LIMIT}")
+    if not (args.copper_budget >= 0 and args.lagrange_lr > 0):
+        raise SystemExit("--copper-budget must be ≥ 0 and --lagrange-lr > 0")
     if args.residual:
         from agents.residual import Residual
 
@@ -185,15 +200,17 @@ def train(args: Args) -> Path:
     import gymnasium as gym
     import stable_baselines3 as sb3
     import torch
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CheckpointCallback,
-        EvalCallback,
-    )
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
-    from agents.residual import Residual
+    import ev_srm_env  # noqa: F401  (registers EVSRM-v0, EVSRM-v1)
+    from agents.callbacks import (
+        CopperLagrangian,
+        ValidationCallback,
+        best_classical,
+        reference_cost,
+    )
+    from agents.residual import Residual, ResidualController
     from agents.vec_env import EVSRMVecEnv, ResidualVecEnv
 
     torch.set_num_threads(args.threads)
@@ -202,7 +219,9 @@ def train(args: Args) -> Path:
     timesteps = int(args.timesteps or hp["n_timesteps"])
     n_envs = int(args.n_envs or hp.get("n_envs", 1))
     normalize = normalize_kwargs(hp)
-    env_kwargs = json.loads(args.env_kwargs)
+    # the id's own arguments (EVSRM-v1: obs_version=1) written out: the batched env, the
+    # harness and env_kwargs.json then all make the same env
+    env_kwargs = {**gym.spec(ENV_ID).kwargs, **json.loads(args.env_kwargs)}
     residual = (Residual(args.residual, args.residual_scale, args.residual_space,
                          not args.residual_alone) if args.residual else None)
     if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
@@ -217,20 +236,12 @@ def train(args: Args) -> Path:
     else:
         venv = VecMonitor(DummyVecEnv([lambda: gym.make(ENV_ID, **train_kwargs)] * n_envs))
     venv.seed(args.seed)  # sub-env k gets seed + k, as make_vec_env does
-    scenarios = [s for s in args.eval_scenarios.split(",") if s]
-    # the same wrappers as training, so that EvalCallback can sync the normalisation
-    eval_env = VecMonitor(DummyVecEnv([lambda s=s: gym.make(ENV_ID, scenario=s, **env_kwargs)
-                                       for s in scenarios]))
-    eval_env.seed(10_000 + args.seed)  # seeds never used in training
     if residual is not None:  # below VecNormalize: the base controller reads raw observations
         base_env = gym.make(ENV_ID, **env_kwargs)
         venv = ResidualVecEnv(venv, residual, base_env)
-        eval_env = ResidualVecEnv(eval_env, residual, base_env)
     if normalize is not None:
         gamma = float(hp.get("gamma", 0.99))
         venv = VecNormalize(venv, gamma=gamma, **normalize)
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
-                                **{k: v for k, v in normalize.items() if k != "norm_reward"})
 
     cls = getattr(sb3, args.algo.upper())
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=args.seed, device="cpu", verbose=0,
@@ -247,13 +258,6 @@ def train(args: Args) -> Path:
         if residual is not None:
             residual.save(folder)
 
-    class SaveNormalizer(BaseCallback):
-        """Saves the best model's normalisation statistics and env arguments beside it."""
-
-        def _on_step(self) -> bool:
-            save_beside(run / "best")
-            return True
-
     class StopAfter(BaseCallback):
         """Stops the training after ``args.max_minutes`` of wall-clock time."""
 
@@ -261,11 +265,27 @@ def train(args: Args) -> Path:
             return time.perf_counter() - t0 < 60 * args.max_minutes
 
     callbacks = [StopAfter()] if args.max_minutes else []
+    if args.copper_budget > 0:
+        cost = reference_cost(args.budget_reference, env_kwargs)
+        lagrangian = CopperLagrangian(args.copper_budget * cost,
+                                      float(env_kwargs.get("reward_weights", {}).get("i_rms",
+                                                                                     0.0)),
+                                      args.lagrange_lr, venv.get_attr("i_max")[0])
+        callbacks.append(lagrangian)
+        print(f"copper budget: {args.copper_budget} × {args.budget_reference}'s "
+              f"{cost:.4g} = {lagrangian.budget:.4g} per step", flush=True)
+    import ev_srm_env.splits as splits  # read at run time: the validation split only
+
+    reference = best_classical(splits.VALIDATION, env_kwargs)
+    (run / "validation_reference.json").write_text(json.dumps(reference, indent=2))
+    validation = ValidationCallback(
+        env_kwargs, reference, max(args.eval_freq // n_envs, 1), run / "best", run / "eval",
+        save_best=save_beside, normalizer=venv if isinstance(venv, VecNormalize) else None,
+        split=splits.VALIDATION,
+        controller=(ResidualController(residual, gym.make(ENV_ID, **env_kwargs).unwrapped)
+                    if residual is not None else None), verbose=1)
+    callbacks.append(validation)
     callbacks += [
-        EvalCallback(eval_env, n_eval_episodes=len(scenarios),
-                     eval_freq=max(args.eval_freq // n_envs, 1),
-                     best_model_save_path=str(run / "best"), log_path=str(run / "eval"),
-                     deterministic=True, callback_on_new_best=SaveNormalizer(), verbose=0),
         CheckpointCallback(save_freq=max(args.checkpoint_freq // n_envs, 1),
                            save_path=str(run / "checkpoints"), name_prefix="model",
                            save_vecnormalize=normalize is not None),
@@ -281,6 +301,12 @@ def train(args: Args) -> Path:
     elapsed = time.perf_counter() - t0
     save_beside(run / "final")
     model.save(run / "final" / "model.zip")
+    if not validation.timesteps:  # a run shorter than one eval_freq
+        validation.validate()
+    if args.copper_budget > 0:
+        (run / "final" / "lagrangian.json").write_text(json.dumps(
+            {"budget": lagrangian.budget, "lambda": lagrangian.lam,
+             "history": lagrangian.history}))
     done = model.num_timesteps
     (run / "final" / "timing.json").write_text(json.dumps({"timesteps": done,
                                                            "seconds": round(elapsed, 1)}))

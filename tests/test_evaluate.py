@@ -79,7 +79,7 @@ def test_a_saved_sb3_model_with_its_normalisation_runs_through_the_harness(tmp_p
     venv.save(tmp_path / "vecnormalize.pkl")
     policy = make_policy(str(tmp_path / "model.zip"), None)
     assert type(policy.model).__name__ == "PPO" and policy.normalizer is not None
-    obs = np.zeros(13, dtype=np.float32)
+    obs = np.zeros(16, dtype=np.float32)  # EVSRM-v1, the harness's env
     expected, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
     np.testing.assert_array_equal(policy.predict(obs)[0], expected)
     mean, records = evaluate(str(tmp_path / "model.zip"), scenario, seeds=(3,))

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import ev_srm_env.splits as splits
 from agents.evaluate import SB3Policy, evaluate
 from agents.residual import Residual
 from ev_srm_env.reference import from_arrays
+from ev_srm_env.splits import Split
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,35 +30,58 @@ def _train_module():
     return _script("train")
 
 
+SMALL_VALIDATION = Split("validation", ("paper_cycle",), (0,), (20_000,))
+"""A validation split small enough for a smoke training (the real one: test_splits.py)."""
+
+
 @pytest.mark.parametrize("algo, extra", [
     ("ppo", ["--n-envs", "2", "--hyperparams",
              '{"n_steps": 512, "batch_size": 256, "n_epochs": 2}']),
+    ("ppo", ["--n-envs", "2", "--copper-budget", "0.9", "--env-kwargs",
+             '{"episode_s": 2.0, "action_mode": "torque", "braking": true}', "--hyperparams",
+             '{"n_steps": 256, "batch_size": 256, "n_epochs": 1}']),
     ("sac", ["--hyperparams", '{"learning_starts": 500, "train_freq": 4, "gradient_steps": 1}']),
     ("ppo", ["--n-envs", "2", "--residual", "lut", "--residual-scale", "0.5",
              "--residual-space", "torque", "--hyperparams",
              '{"n_steps": 256, "batch_size": 256, "n_epochs": 1}']),
 ])
-def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
+def test_a_short_training_runs_saves_and_reloads(tmp_path, monkeypatch, algo, extra):
+    monkeypatch.setattr(splits, "VALIDATION", SMALL_VALIDATION)
     train = _train_module()
     args = train.parse_args(["--algo", algo, "--timesteps", "2048", "--eval-freq", "1024",
-                             "--eval-scenarios", "paper_cycle", "--out", str(tmp_path),
-                             "--env-kwargs", '{"episode_s": 2.0}', "--no-progress-bar", *extra])
+                             "--out", str(tmp_path), "--env-kwargs", '{"episode_s": 2.0}',
+                             "--no-progress-bar", *extra])
     run = train.train(args)
-    assert run.name == f"EVSRM-v0__{algo}__0"
+    assert run.name == f"EVSRM-v1__{algo}__0"
     saved = json.loads((run / "args.json").read_text())
     assert saved["timesteps"] == 2048 and saved["args"]["algo"] == algo
     evals = np.load(run / "eval" / "evaluations.npz")
     assert evals["timesteps"].size >= 1 and np.all(np.isfinite(evals["results"]))
+    # model selection read the validation split, and nothing else
+    reference = json.loads((run / "validation_reference.json").read_text())
+    assert sorted(reference) == ["paper_cycle", "random"]
+    line = json.loads((run / "eval" / "validation.jsonl").read_text().splitlines()[0])
+    assert sorted(line["rmse_ratio"]) == ["paper_cycle", "random"]
+    torque = "--copper-budget" in extra
+    if torque:  # the multiplier moved, never below 0
+        lagrange = json.loads((run / "final" / "lagrangian.json").read_text())
+        assert lagrange["budget"] > 0 and len(lagrange["history"]) == 4
+        assert all(lam >= 0 for _, _, lam in lagrange["history"])
     for model in (run / "final" / "model.zip", run / "best" / "best_model.zip"):
         policy = SB3Policy(model)
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
         # a residual agent's env has its base's arguments (braking, θ_off) under the user's
-        assert policy.env_kwargs == ({"theta_off_deg": 25.0, "braking": True, "episode_s": 2.0}
-                                     if "--residual" in extra else {"episode_s": 2.0})
+        want = {"episode_s": 2.0, "obs_version": 1}
+        if "--residual" in extra:
+            want.update(theta_off_deg=25.0, braking=True)
+        if torque:
+            want.update(action_mode="torque", braking=True)
+        assert policy.env_kwargs == want
         # a residual agent observes its base's action too, and reloads with its base
         assert policy.residual == (Residual("lut", 0.5, "torque") if "--residual" in extra
                                    else None)
-        assert policy.model.observation_space.shape == ((14,) if policy.residual else (13,))
+        assert policy.model.observation_space.shape == (
+            (17,) if policy.residual else (15,) if torque else (16,))
     # the reloaded final model acts as the trained one did, through the harness
     metrics, records = evaluate(str(run / "final" / "model.zip"),
                                 from_arrays([0, 0.5], [0.0, 0.3]), seeds=(1,))
@@ -72,7 +97,8 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, algo, extra):
     assert policy.residual == SB3Policy(run / "best" / "best_model.zip").residual
 
 
-@pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"],
+@pytest.mark.parametrize("argv", [["--algo", "dqn"], ["--residual", "pid"], ["--seed", "9990"],
+                                  ["--copper-budget", "-1"], ["--lagrange-lr", "0"],
                                   ["--residual", "lut", "--residual-scale", "-1"],
                                   ["--residual", "lut", "--residual-space", "angles"],
                                   ["--residual-scale", "0.5"], ["--residual-alone"]])

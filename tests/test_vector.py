@@ -21,7 +21,9 @@ def _actions(n, steps, n_act=2):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kwargs", [KWARGS, dict(KWARGS, braking=True,
-                                                 action_mode="on_off_current")])
+                                                 action_mode="on_off_current"),
+                                    dict(KWARGS, braking=True, action_mode="torque",
+                                         obs_version=1)])
 def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
     n = 3
     batched = gym.make_vec("EVSRM-v0", num_envs=n, vectorization_mode="vector_entry_point",
@@ -42,6 +44,14 @@ def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
         ends = ends + resetting
     assert np.all(ends >= 2)  # every sub-env ended (truncated or a fault) and autoreset
     assert o1.dtype == np.float32 and batched.observation_space.contains(r1[0])
+
+
+def test_make_vec_of_v1_observes_as_the_single_v1_env():
+    batched = gym.make_vec("EVSRM-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                           episode_s=1.0)
+    single = gym.make("EVSRM-v1", episode_s=1.0)
+    assert batched.single_observation_space == single.observation_space
+    assert batched.batch.first.obs_fields[11:14] == ("accel_ref", "error_int", "t_ff")
 
 
 @pytest.mark.slow

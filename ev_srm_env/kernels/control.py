@@ -2,7 +2,8 @@
 
 :func:`control_step` is the env's step for one vehicle, with the physics in
 :func:`.plant.step_plant`: it clips and maps the normalised action to θ_on, θ_off and i_ref
-(mirroring the window into the falling-inductance half for a negative i_ref), applies the
+(mirroring the window into the falling-inductance half for a negative i_ref), or serves a
+torque command from the look-up tables (:func:`serve_torque`, the torque mode), applies the
 schedule's disturbances in force at the step's start, advances the plant, and writes the next
 observation. The single env (:class:`ev_srm_env.env.EVSRMEnv`) calls it once per step and the
 batched env (:mod:`ev_srm_env.vector`) calls :func:`control_steps` for all its vehicles, so both
@@ -17,6 +18,7 @@ from numba import njit, prange
 
 from .layout import (
     A_I_REF,
+    A_T_CMD,
     A_THETA_OFF,
     A_THETA_ON,
     C_F_LOAD,
@@ -27,6 +29,7 @@ from .layout import (
     C_THETA_OFF,
     C_THETA_ON,
     E_DISTANCE,
+    E_ERR_INT,
     E_MAX_STEPS,
     E_STEP,
     E_V_FAULT,
@@ -34,9 +37,23 @@ from .layout import (
     FAULT_NONE,
     FAULT_OVERSPEED,
     FAULT_PENALTY_STEPS,
+    K_A_SCALE,
+    K_BRAKE_ON,
     K_BRAKING,
+    K_CONTROL_DT,
+    K_FF_AERO,
+    K_FF_AXLE,
+    K_FF_C0,
+    K_FF_C1,
+    K_FF_INERTIA,
+    K_FF_LEVER,
+    K_FF_MG,
+    K_FF_PREVIEW,
+    K_FF_VISCOUS,
     K_I_MAX,
+    K_INT_DECAY,
     K_N_ACT,
+    K_N_EXTRA,
     K_OBS_LIMIT,
     K_OFF,
     K_OFF_HI,
@@ -45,17 +62,25 @@ from .layout import (
     K_ON_HI,
     K_ON_LO,
     K_PERIOD_DEG,
+    K_T_CMD_MAX,
     K_T_SCALE,
+    K_TORQUE,
     K_V_SCALE,
     K_W_CHANGE,
     K_W_ERROR_SQ,
     K_W_I_RMS,
     K_W_RIPPLE,
+    S_ACCEL,
     S_F_LOAD,
     S_GRADE,
     S_OFFSET,
     S_PREVIEW,
     S_V_REF,
+    SV_BRAKE_I_REF,
+    SV_BRAKE_TORQUE,
+    SV_I_REF,
+    SV_THETA_ON,
+    SV_TORQUE,
     TR_PHASE,
     X_OMEGA,
     X_PSI,
@@ -80,7 +105,10 @@ def _clip(value, limit):
 def observe(x, y, sched, ep, prev, k, obs):
     """Write the observation (float32 ``obs``) of state ``x``, last outputs ``y`` (zero after a
     reset), ``sched`` (rows × N_SCHEDULE) at step ``ep[E_STEP]`` (the last row after the end),
-    and the previous normalised action ``prev``. ``k`` holds the control constants."""
+    and the previous normalised action ``prev``. ``k`` holds the control constants. With
+    ``k[K_N_EXTRA] = 3`` (``EVSRM-v1``) the reference acceleration, the leaky speed-error
+    integral ``ep[E_ERR_INT]`` and the nominal feed-forward torque (:func:`feedforward_torque`)
+    come before the previous action."""
     row = min(int(ep[E_STEP]), int(ep[E_MAX_STEPS]))
     vs, lim = k[K_V_SCALE], k[K_OBS_LIMIT]
     v, v_ref = x[X_V], sched[row, S_V_REF]
@@ -94,8 +122,123 @@ def observe(x, y, sched, ep, prev, k, obs):
     obs[8] = _clip(y[Y_I_RMS] / k[K_I_MAX], lim)
     obs[9] = _clip(sched[row, S_GRADE] / 0.1, lim)
     obs[10] = _clip(sched[row, S_F_LOAD] / 100.0, lim)
+    extra = int(k[K_N_EXTRA])
+    if extra == 3:
+        obs[11] = _clip(sched[row, S_ACCEL] / k[K_A_SCALE], lim)
+        obs[12] = _clip(ep[E_ERR_INT] / vs, lim)  # m over v_scale·1 s
+        t_ff = feedforward_torque(k, 1.0, v_ref, sched[row, S_PREVIEW], sched[row, S_GRADE],
+                                  sched[row, S_F_LOAD])
+        obs[13] = _clip(t_ff / k[K_T_SCALE], lim)
     for j in range(prev.size):
-        obs[11 + j] = _clip(prev[j], lim)
+        obs[11 + extra + j] = _clip(prev[j], lim)
+
+
+@njit(cache=True)
+def feedforward_torque(k, k_ff, v_ref, v_preview, grade, f_load):
+    """The motor torque (N·m) the nominal model needs along the reference: eq 6 and the
+    drivetrain (eqs 9–11, 14 at a rigid shaft) inverted,
+
+    T_ff = k_ff·J_eq·(GR/r)·a + (b_m + K)·(GR/r)·V
+           + (r/GR)·[b_a·V/r² + ½ρC_DA_f·V² + m·g·sin φ + (m·g·(C_0 + C_1·V²) + F_load)·[V > 0]]
+
+    with V = ``v_ref`` (m/s), a = (``v_preview`` − V)/t_p the reference's slope over the first
+    preview time (m/s at t + t_p, so a step asks for its acceleration t_p ahead), ``grade`` φ
+    (rad) and ``f_load`` (N) as measured, ``k_ff`` a gain on the inertia term (1: the model's),
+    and the nominal parameters in the control constants ``k`` (``K_FF_*``). No head-wind: the
+    nominal V_0 is 0."""
+    a = (v_preview - v_ref) / k[K_FF_PREVIEW]
+    force = (k[K_FF_AXLE] * v_ref + k[K_FF_AERO] * v_ref * abs(v_ref)
+             + k[K_FF_MG] * math.sin(grade))
+    if v_ref > 1e-3:  # dry friction only while the reference moves (a stopped vehicle is held)
+        force += k[K_FF_MG] * (k[K_FF_C0] + k[K_FF_C1] * v_ref * v_ref) + f_load
+    return k_ff * k[K_FF_INERTIA] * a + k[K_FF_VISCOUS] * v_ref + k[K_FF_LEVER] * force
+
+
+@njit(cache=True)
+def feedforward_torques(k, k_ff, v_ref, v_preview, grade, f_load, out):
+    """:func:`feedforward_torque` for arrays of one length, into ``out`` (N·m)."""
+    for n in range(v_ref.size):
+        out[n] = feedforward_torque(k, k_ff, v_ref[n], v_preview[n], grade[n], f_load[n])
+
+
+@njit(cache=True)
+def _axis_position(axes, first, n, x):
+    """Fractional index of ``x`` along the increasing axis ``axes[first:first + n]``, clamped to
+    [0, n − 1] (as ``np.interp(x, axis, arange(n))``)."""
+    if x <= axes[first]:
+        return 0.0
+    if x >= axes[first + n - 1]:
+        return n - 1.0
+    j = 0
+    while axes[first + j + 1] <= x:  # n ≤ a few dozen: a scan beats a bisection
+        j += 1
+    a = axes[first + j]
+    return j + (x - a) / (axes[first + j + 1] - a)
+
+
+@njit(cache=True)
+def _bilinear(servo, m, fs, fk):
+    """Bilinear interpolation of table ``servo[m]`` (speed × torque) at fractional indices."""
+    n_s, n_t = servo.shape[1], servo.shape[2]
+    s0 = min(int(fs), n_s - 2)
+    k0 = min(int(fk), n_t - 2)
+    ws, wk = fs - s0, fk - k0
+    return ((1.0 - ws) * ((1.0 - wk) * servo[m, s0, k0] + wk * servo[m, s0, k0 + 1])
+            + ws * ((1.0 - wk) * servo[m, s0 + 1, k0] + wk * servo[m, s0 + 1, k0 + 1]))
+
+
+@njit(cache=True)
+def servo_limits(servo, axes, omega_m, braking):
+    """The least and largest torque (N·m) the servo tables deliver at motor speed ``omega_m``
+    (rad/s): (−braking reach or 0 when ``braking`` is false, motoring reach)."""
+    n_s, n_t = servo.shape[1], servo.shape[2]
+    fs = _axis_position(axes, 0, n_s, abs(omega_m) * 30.0 / math.pi)
+    s0 = min(int(fs), n_s - 2)
+    ws = fs - s0
+    top = (1.0 - ws) * servo[SV_TORQUE, s0, n_t - 1] + ws * servo[SV_TORQUE, s0 + 1, n_t - 1]
+    bottom = 0.0
+    if braking:
+        bottom = -((1.0 - ws) * servo[SV_BRAKE_TORQUE, s0, n_t - 1]
+                   + ws * servo[SV_BRAKE_TORQUE, s0 + 1, n_t - 1])
+    return bottom, top
+
+
+@njit(cache=True)
+def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
+    """Serve the torque command ``t_cmd`` (N·m) at motor speed ``omega_m`` (rad/s) from the
+    servo tables (the paper's look-up table, §2.4: the least-RMS-current (θ_on, i_ref) of each
+    torque and speed, from steady-state simulation). Writes θ_on (deg), i_ref (A) and the
+    command, clipped to :func:`servo_limits`, into ``phys``. A negative command (``braking``)
+    is served at θ_on = ``brake_on_deg`` with a negative i_ref, which the control step mirrors
+    into the falling-inductance half. ``servo`` is (N_SERVO, speeds, torques) and ``axes`` the
+    speeds (rpm) then the torque commands (N·m) of its axes. The θ_off is the caller's."""
+    n_s, n_t = servo.shape[1], servo.shape[2]
+    bottom, top = servo_limits(servo, axes, omega_m, braking)
+    torque = min(max(t_cmd, bottom), top)
+    fs = _axis_position(axes, 0, n_s, abs(omega_m) * 30.0 / math.pi)
+    fk = _axis_position(axes, n_s, n_t, abs(torque))
+    if torque < 0.0:
+        phys[A_THETA_ON] = brake_on_deg
+        phys[A_I_REF] = -_bilinear(servo, SV_BRAKE_I_REF, fs, fk)
+    else:
+        phys[A_THETA_ON] = _bilinear(servo, SV_THETA_ON, fs, fk)
+        phys[A_I_REF] = _bilinear(servo, SV_I_REF, fs, fk)
+    phys[A_T_CMD] = torque
+
+
+@njit(cache=True)
+def serve_torques(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
+    """:func:`serve_torque` for arrays ``t_cmd`` (N·m) and ``omega_m`` (rad/s) of one length;
+    ``phys`` (n, N_PHYSICAL) receives the rows."""
+    for n in range(t_cmd.size):
+        serve_torque(servo, axes, t_cmd[n], omega_m[n], braking, brake_on_deg, phys[n])
+
+
+@njit(cache=True)
+def servo_limits_many(servo, axes, omega_m, braking, bottom, top):
+    """:func:`servo_limits` for an array ``omega_m`` (rad/s), into ``bottom`` and ``top``."""
+    for n in range(omega_m.size):
+        bottom[n], top[n] = servo_limits(servo, axes, omega_m[n], braking)
 
 
 @njit(cache=True)
@@ -110,15 +253,19 @@ def to_physical(k, a, phys):
         phys[A_THETA_OFF] = k[K_OFF]
     u = a[a.size - 1]
     phys[A_I_REF] = u * k[K_I_MAX] if k[K_BRAKING] > 0.0 else 0.5 * (u + 1.0) * k[K_I_MAX]
+    phys[A_T_CMD] = 0.0
 
 
 @njit(cache=True)
 def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_every, sched, ep,
-                 prev, k, action, phys, obs):
+                 prev, k, servo, axes, action, phys, obs):
     """One control period of one vehicle.
 
-    ``action`` (K_N_ACT,) normalised, finite (the caller checks), clipped here to [−1, 1];
-    ``phys`` receives θ_on, θ_off (deg) and i_ref (A); ``x``, ``c``, ``p``, the tables, ``grid``,
+    ``action`` (K_N_ACT,) normalised, finite (the caller checks), clipped here to [−1, 1]. In
+    the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m,
+    served by the tables ``servo`` and ``axes`` (:func:`serve_torque`; unused otherwise).
+    ``phys`` receives θ_on, θ_off (deg), i_ref (A) and the torque command (N·m); ``x``, ``c``,
+    ``p``, the tables, ``grid``,
     ``dt`` (s), ``n_sub``, ``y``, ``trace`` and ``trace_every`` are as for :func:`step_plant`;
     ``ep`` the episode variables, ``prev`` the previous action (updated), ``obs`` the next
     observation (written). Returns ``(reward, fault, trace_rows, finite)``.
@@ -130,7 +277,12 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
         change += (a - prev[j]) ** 2
         prev[j] = a
     change = change / 4.0
-    to_physical(k, prev, phys)
+    if k[K_TORQUE] > 0.0:
+        serve_torque(servo, axes, prev[0] * k[K_T_CMD_MAX], x[X_OMEGA], k[K_BRAKING] > 0.0,
+                     k[K_BRAKE_ON], phys)
+        phys[A_THETA_OFF] = k[K_OFF]
+    else:
+        to_physical(k, prev, phys)
     theta_on, theta_off, i_ref = phys[A_THETA_ON], phys[A_THETA_OFF], phys[A_I_REF]
     if i_ref >= 0.0:
         start, stop = theta_on, theta_off
@@ -151,9 +303,10 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
             finite = False
     ep[E_STEP] = step + 1
     ep[E_DISTANCE] += y[Y_DIST]
-    observe(x, y, sched, ep, prev, k, obs)
     v = x[X_V]
     v_ref = sched[min(step + 1, int(ep[E_MAX_STEPS])), S_V_REF]
+    ep[E_ERR_INT] = k[K_INT_DECAY] * ep[E_ERR_INT] + k[K_CONTROL_DT] * (v_ref - v)
+    observe(x, y, sched, ep, prev, k, obs)
     err = abs(v_ref - v) / k[K_V_SCALE]
     reward = (-err - k[K_W_ERROR_SQ] * err * err
               - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
@@ -174,31 +327,31 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
 
 
 @njit(cache=True)
-def _batch_row(n, x, c, p, i_table, t_table, grid, dt, n_sub, y, sched, ep, prev, k, actions,
-               phys, obs, rewards, faults, finite):
+def _batch_row(n, x, c, p, i_table, t_table, grid, dt, n_sub, y, sched, ep, prev, k, servo,
+               axes, actions, phys, obs, rewards, faults, finite):
     no_trace = np.zeros((0, TR_PHASE + x.shape[1] - X_PSI))
     r, f, _, ok = control_step(x[n], c[n], p[n], i_table, t_table, grid, dt, n_sub, y[n],
-                               no_trace, 1, sched[n], ep[n], prev[n], k, actions[n], phys[n],
-                               obs[n])
+                               no_trace, 1, sched[n], ep[n], prev[n], k, servo, axes,
+                               actions[n], phys[n], obs[n])
     rewards[n], faults[n], finite[n] = r, f, ok
 
 
 @njit(cache=True)
-def control_steps(x, c, p, i_table, t_table, grid, dt, n_sub, y, sched, ep, prev, k, actions,
-                  active, phys, obs, rewards, faults, finite):
+def control_steps(x, c, p, i_table, t_table, grid, dt, n_sub, y, sched, ep, prev, k, servo,
+                  axes, actions, active, phys, obs, rewards, faults, finite):
     """:func:`control_step` for every vehicle with ``active[n]``: rows n of ``x``, ``c``, ``p``,
     ``y``, ``sched`` (N × rows × N_SCHEDULE), ``ep``, ``prev``, ``actions``, ``phys``, ``obs``;
     ``rewards``, ``faults`` and ``finite`` receive the results. Serial."""
     for n in range(x.shape[0]):
         if active[n]:
             _batch_row(n, x, c, p, i_table, t_table, grid, dt, n_sub, y, sched, ep, prev, k,
-                       actions, phys, obs, rewards, faults, finite)
+                       servo, axes, actions, phys, obs, rewards, faults, finite)
 
 
 @njit(cache=True, parallel=True)
 def control_steps_parallel(xs, cs, ps, i_table, t_table, grid, dt, n_sub, ys, scheds, eps,
-                           prevs, k, actions, active, physs, observations, rewards, faults,
-                           finite):
+                           prevs, k, servo, axes, actions, active, physs, observations, rewards,
+                           faults, finite):
     """:func:`control_steps` with the vehicles spread over numba's threads (opt-in). Each
     vehicle's arithmetic is the same, so are the results. (The plural argument names are
     deliberate: with control_step's own names numba's parfor lowering failed with a
@@ -206,4 +359,4 @@ def control_steps_parallel(xs, cs, ps, i_table, t_table, grid, dt, n_sub, ys, sc
     for n in prange(xs.shape[0]):
         if active[n]:
             _batch_row(n, xs, cs, ps, i_table, t_table, grid, dt, n_sub, ys, scheds, eps, prevs,
-                       k, actions, physs, observations, rewards, faults, finite)
+                       k, servo, axes, actions, physs, observations, rewards, faults, finite)

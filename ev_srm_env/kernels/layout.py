@@ -109,7 +109,7 @@ K_ON_HI = 1       # θ_on at action +1 (deg)
 K_OFF = 2         # θ_off in the two-action mode (deg)
 K_OFF_LO = 3      # θ_off at action −1 in the three-action mode (deg)
 K_OFF_HI = 4      # θ_off at action +1 (deg)
-K_N_ACT = 5       # actions: 2 or 3
+K_N_ACT = 5       # actions: 1 (a torque command), 2 or 3
 K_BRAKING = 6     # 1: i_ref from −i_max to i_max (negative brakes); 0: from 0 to i_max
 K_I_MAX = 7       # converter current limit (A)
 K_PERIOD_DEG = 8  # electrical period (deg)
@@ -121,14 +121,33 @@ K_W_RIPPLE = 13   # reward weight of ripple/T_scale
 K_W_CHANGE = 14   # reward weight of ‖a − a_prev‖²/4
 K_OBS_LIMIT = 15  # observation clip (normalised units)
 K_W_ERROR_SQ = 16  # reward weight of ((v_ref − v)/v_scale)²
-N_CONTROL = 17
+K_TORQUE = 17     # 1: the action is a torque command served by the servo tables; 0: angles
+K_T_CMD_MAX = 18  # torque command at action +1 (N·m)
+K_BRAKE_ON = 19   # θ_on of a braking torque command (deg), mirrored like a negative i_ref
+K_N_EXTRA = 20    # observation fields between f_load and the previous action: 0 (v0) or 3 (v1)
+K_INT_DECAY = 21  # per-step decay of the leaky speed-error integral, exp(−control_dt/τ)
+K_CONTROL_DT = 22  # control period (s)
+K_A_SCALE = 23    # observation scale of the reference acceleration (m/s²)
+# the nominal model's torque feed-forward (kernels.control.feedforward_torque), from the env's
+# nominal parameters (not the episode's randomised ones)
+K_FF_INERTIA = 24  # J_eq·GR/r: motor torque per vehicle acceleration (N·m per m/s²)
+K_FF_VISCOUS = 25  # (b_m + K)·GR/r: motor-side viscous drag (N·m per m/s)
+K_FF_LEVER = 26   # r/GR: motor torque per wheel force (m)
+K_FF_AXLE = 27    # b_a/r²: axle drag (N per m/s)
+K_FF_AERO = 28    # ½ρ·C_D·A_f (kg/m)
+K_FF_MG = 29      # m·g (N)
+K_FF_C0 = 30      # rolling resistance C_0 (-)
+K_FF_C1 = 31      # rolling resistance C_1 (s²/m²)
+K_FF_PREVIEW = 32  # the first preview time t_p (s): the reference's slope is taken over it
+N_CONTROL = 33
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
 E_MAX_STEPS = 1   # steps of the scenario
 E_V_FAULT = 2     # over-speed threshold (m/s)
 E_DISTANCE = 3    # distance this episode (m)
-N_EPISODE = 4
+E_ERR_INT = 4     # leaky integral of the speed error v_ref − v (m): I ← decay·I + dt·e
+N_EPISODE = 5
 
 # Schedule columns (one row per control step): reference, three previews, disturbances
 S_V_REF = 0
@@ -136,13 +155,23 @@ S_PREVIEW = 1     # S_PREVIEW + 0, 1, 2
 S_F_LOAD = 4
 S_OFFSET = 5
 S_GRADE = 6
-N_SCHEDULE = 7
+S_ACCEL = 7       # reference acceleration over the next control period (m/s²)
+N_SCHEDULE = 8
 
 # Physical action written by a control step
 A_THETA_ON = 0    # deg
 A_THETA_OFF = 1   # deg
 A_I_REF = 2       # A, negative = braking
-N_PHYSICAL = 3
+A_T_CMD = 3       # torque command served (N·m), in the torque mode (0 otherwise)
+N_PHYSICAL = 4
+
+# Servo tables of the torque mode (``servo[m, speed, torque]``, see kernels.control.serve_torque)
+SV_THETA_ON = 0   # motoring θ_on (deg)
+SV_I_REF = 1      # motoring i_ref (A)
+SV_BRAKE_I_REF = 2  # braking i_ref magnitude (A)
+SV_TORQUE = 3     # motoring torque delivered (N·m)
+SV_BRAKE_TORQUE = 4  # braking torque magnitude delivered (N·m)
+N_SERVO = 5
 
 FAULT_NONE = 0
 FAULT_OVERSPEED = 1

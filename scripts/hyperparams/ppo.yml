@@ -1,7 +1,7 @@
-# SB3 PPO on EVSRM-v0, in rl-zoo3's format (python -m rl_zoo3.train --algo ppo --env EVSRM-v0
+# SB3 PPO on EVSRM-v1, in rl-zoo3's format (python -m rl_zoo3.train --algo ppo --env EVSRM-v1
 # --gym-packages ev_srm_env --conf-file scripts/hyperparams/ppo.yml). scripts/train.py reads
 # the same file.
-EVSRM-v0:
+EVSRM-v1:
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   n_envs: 8

@@ -1,7 +1,7 @@
-# SB3 TD3 on EVSRM-v0, in rl-zoo3's format (python -m rl_zoo3.train --algo td3 --env EVSRM-v0
+# SB3 TD3 on EVSRM-v1, in rl-zoo3's format (python -m rl_zoo3.train --algo td3 --env EVSRM-v1
 # --gym-packages ev_srm_env --conf-file scripts/hyperparams/td3.yml). scripts/train.py reads
 # the same file.
-EVSRM-v0:
+EVSRM-v1:
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"

@@ -1,0 +1,229 @@
+"""The torque interface (``action_mode="torque"``), EVSRM-v1's observation, the feed-forward
+baseline, and the copper-loss multiplier."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ev_srm_env  # noqa: F401
+from agents.baselines import LookupTablePolicy, TwoDofPolicy
+from agents.evaluate import evaluate, make_env, run_episode, sign_changes
+from ev_srm_env.env import EVSRMEnv
+from ev_srm_env.reference import from_arrays
+from ev_srm_env.steady_state import braking_table, load_control_tables
+
+TORQUE = {"action_mode": "torque", "braking": True}
+
+
+def _numpy_command(table, brake, rpm, torque):
+    """An independent NumPy serve of one torque command (N·m) at ``rpm``: limits, then
+    bilinear interpolation by np.interp along both axes."""
+    top = np.interp(rpm, table.speed_rpm, table.torque[:, -1])
+    bottom = -np.interp(rpm, brake.speed_rpm, brake.torque[:, -1])
+    t = min(max(torque, bottom), top)
+    src = brake if t < 0 else table
+
+    def at(values):
+        fs = np.interp(rpm, src.speed_rpm, np.arange(src.speed_rpm.size))
+        fk = np.interp(abs(t), src.torque_cmd, np.arange(src.torque_cmd.size))
+        s0 = min(int(fs), src.speed_rpm.size - 2)
+        k0 = min(int(fk), src.torque_cmd.size - 2)
+        ws, wk = fs - s0, fk - k0
+        return ((1 - ws) * ((1 - wk) * values[s0, k0] + wk * values[s0, k0 + 1])
+                + ws * ((1 - wk) * values[s0 + 1, k0] + wk * values[s0 + 1, k0 + 1]))
+
+    return (1.0, -at(brake.i_ref)) if t < 0 else (at(table.theta_on_deg), at(table.i_ref))
+
+
+def test_the_compiled_servo_serves_the_look_up_table():
+    tables = load_control_tables()
+    brake = braking_table(tables.proposed_brake, tables.lut.torque_cmd)
+    env = EVSRMEnv(scenario="paper_cycle", **TORQUE)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        rpm, torque = rng.uniform(0, 900), rng.uniform(-5, 5)
+        env.plant.state[1] = rpm * math.pi / 30  # X_OMEGA: the servo reads the motor speed
+        action = env.torque_to_action(torque)  # float32: serve what it holds
+        phys = env.action_to_physical(action)
+        on, i_ref = _numpy_command(tables.lut, brake, rpm, float(action[0]) * env.t_cmd_max)
+        assert phys.theta_on_deg == pytest.approx(on, abs=1e-9)
+        assert phys.i_ref == pytest.approx(i_ref, abs=1e-9)
+        assert phys.theta_off_deg == 25.0
+
+
+def test_without_braking_a_negative_torque_coasts():
+    env = EVSRMEnv(scenario="paper_cycle", action_mode="torque")
+    assert env.action_to_physical([-1.0]).i_ref == 0.0
+
+
+@pytest.mark.slow
+def test_the_lut_controller_drives_the_same_through_the_torque_interface():
+    """The look-up-table controller sends its torque command to a torque-mode env, which
+    serves it from the same tables: the same drive as θ_on and i_ref sent directly, up to the
+    float32 rounding of the actions."""
+    direct, _ = evaluate("lut", "paper_cycle", seeds=(0,))
+    env = make_env("lut", "paper_cycle", action_mode="torque")
+    record = run_episode(env, LookupTablePolicy(env), seed=0)
+    assert record["time"].size == 2400 and not record["fault"]
+    from agents.evaluate import episode_metrics
+
+    served = episode_metrics(record)
+    assert served["rmse"] == pytest.approx(direct["rmse"], rel=0.02)
+    assert served["e_cu"] == pytest.approx(direct["e_cu"], rel=0.02)
+    # the torque commanded is in info, within the tables' reach
+    assert np.all(np.abs(record["t_e_mean"]) < 5.0)
+
+
+@pytest.mark.slow
+def test_torque_mode_passes_both_checkers():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make("EVSRM-v1", scenario="paper_cycle", **TORQUE).unwrapped
+    check_env(env, skip_render_check=True)
+    sb3_check(env, warn=True)
+    assert env.action_space.shape == (1,) and env.observation_space.shape == (15,)
+    assert env.obs_fields[-1] == "prev_t_cmd"
+
+
+def test_torque_mode_refuses_what_it_cannot_serve(params, tables):
+    with pytest.raises(ValueError, match="theta_off_deg"):
+        EVSRMEnv(params=params, tables=tables, theta_off_deg=20.0, **TORQUE)
+    with pytest.raises(ValueError, match="control_tables serve"):
+        EVSRMEnv(params=params, tables=tables, control_tables=load_control_tables())
+    with pytest.raises(ValueError, match="another motor"):
+        EVSRMEnv(params=params._replace(converter=params.converter._replace(u_dc=30.0)),
+                 **TORQUE)
+    with pytest.raises(ValueError, match="θ_on span"):
+        EVSRMEnv(params=params, tables=tables, theta_on_range_deg=(-5.0, 10.0), **TORQUE)
+    env = EVSRMEnv(params=params, tables=tables, **TORQUE)
+    with pytest.raises(ValueError, match="torque_to_action"):
+        env.physical_to_action(0.0, 3.0)
+    with pytest.raises(ValueError, match="finite"):
+        env.torque_to_action(math.nan)
+    with pytest.raises(ValueError, match="needs action_mode"):
+        EVSRMEnv(params=params, tables=tables).torque_to_action(1.0)
+    with pytest.raises(ValueError, match="obs_version"):
+        EVSRMEnv(params=params, tables=tables, obs_version=2)
+    np.testing.assert_allclose(env.torque_to_action([env.t_cmd_max, -10.0]), [[1.0], [-1.0]])
+
+
+@pytest.mark.slow
+def test_v1_observes_the_reference_acceleration_and_the_error_integral(params, tables):
+    """On a ramp the acceleration field is its slope; the integral follows its recursion
+    I ← e^(−Δt/τ)·I + Δt·(v_ref − v) from the speeds in info; the feed-forward field is the
+    2-DOF controller's."""
+    scenario = from_arrays([0, 0.2, 1.2, 1.5], [0, 0, 0.5, 0.5])  # 0.5 m/s² from 0.2 s
+    env = EVSRMEnv(scenario=scenario, params=params, tables=tables, obs_version=1)
+    obs, _ = env.reset(seed=0)
+    assert obs[11] == 0.0 and obs[12] == 0.0
+    decay, integral = math.exp(-env.control_dt / 2.0), 0.0
+    for k in range(1, 160):
+        obs, _, _, _, info = env.step(env.physical_to_action(-5.0, 3.0 if k < 100 else 0.0))
+        integral = decay * integral + env.control_dt * (info["v_ref"] - info["v"])
+        assert obs[12] == pytest.approx(integral / env.v_scale, rel=1e-5, abs=1e-7)
+        t = info["time"]
+        slope = 0.5 if 0.2 <= t < 1.2 - env.control_dt / 2 else 0.0
+        assert obs[11] == pytest.approx(slope, abs=1e-6), t
+    assert obs[14:].tolist() == pytest.approx(env.physical_to_action(-5.0, 0.0).tolist())
+    # t_ff is the 2-DOF controller's feed-forward at k_ff = 1, in units of T_scale
+    ff = TwoDofPolicy(make_env("lut_2dof", scenario), k_ff=1.0, preview=0.0)
+    assert obs[13] * env.t_scale == pytest.approx(float(ff.feedforward(obs[None])[0]), rel=1e-5)
+
+
+@pytest.mark.slow
+def test_the_feed_forward_carries_the_cruise_torque():
+    """On the flat cruise of paper_braking (1–4.5 s at 0.38 m/s) the 2-DOF controller's model
+    of the road load and drivetrain carries the torque: its integrator holds less than a
+    fifth of it. The paper's controller, with no model, ends with its integrator holding about
+    what the model gives."""
+    env = make_env("lut_2dof", "paper_braking")
+    policy = TwoDofPolicy(env)
+    obs, _ = env.reset(seed=0)
+    state = None
+    for _ in range(int(4.4 / env.unwrapped.control_dt)):
+        action, state = policy.predict(obs, state)
+        obs, *_ = env.step(action)
+    ff = float(policy.feedforward(np.atleast_2d(obs))[0])
+    # 16 N of road load (rolling 4.9 N, axle 11.4 N) × r/GR and 0.06 N·m of motor-side drag
+    assert ff == pytest.approx(0.216, abs=0.005)
+    assert abs(state[0]) < 0.2 * ff
+    plain = LookupTablePolicy(env)
+    obs, _ = env.reset(seed=0)
+    state = None
+    for _ in range(int(4.4 / env.unwrapped.control_dt)):
+        action, state = plain.predict(obs, state)
+        obs, *_ = env.step(action)
+    assert state[0] == pytest.approx(ff, rel=0.3)  # the PI alone ends where the model starts
+
+
+def test_the_feed_forward_asks_for_the_inertia_torque_of_a_ramp():
+    env = make_env("lut_2dof", "paper_cycle")
+    policy = TwoDofPolicy(env, k_ff=1.0)
+    base = env.unwrapped
+    obs = np.zeros((2, len(base.obs_fields)))
+    obs[:, 1] = 0.3 / base.v_scale
+    obs[0, 3] = 0.3 / base.v_scale            # cruise
+    obs[1, 3] = (0.3 + 0.1) / base.v_scale    # 1 m/s² over the 0.1 s preview
+    ff = policy.feedforward(obs)
+    p = base.base_params
+    gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
+    inertia = (p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / gr_r ** 2) * gr_r
+    assert ff[1] - ff[0] == pytest.approx(inertia * 1.0, rel=1e-9)
+
+
+def test_sign_changes_count_motoring_braking_switches():
+    assert sign_changes(np.array([1.0, -1.0, 0.0, -2.0, 3.0])) == pytest.approx(100 * 2 / 4)
+    assert sign_changes(np.array([1.0])) == 0.0
+
+
+@pytest.mark.slow
+def test_reward_weights_can_change_between_steps_in_single_and_batched_envs(params, tables):
+    from agents.vec_env import EVSRMVecEnv
+
+    env = EVSRMEnv(scenario="paper_cycle", params=params, tables=tables, **TORQUE)
+    twin = EVSRMEnv(scenario="paper_cycle", params=params, tables=tables,
+                    reward_weights={"i_rms": 2.0}, **TORQUE)
+    env.reset(seed=1)
+    twin.reset(seed=1)
+    env.set_reward_weights({"i_rms": 2.0})
+    for _ in range(5):
+        assert env.step([0.5])[1] == twin.step([0.5])[1]
+    with pytest.raises(ValueError, match="reward_weights"):
+        env.set_reward_weights({"i_rms": -1.0})
+    batch = EVSRMVecEnv(2, scenario="paper_cycle", params=params, tables=tables, **TORQUE)
+    batch.seed(1)
+    batch.reset()
+    batch.env_method("set_reward_weights", {"i_rms": 2.0})
+    twin.reset(seed=1)
+    r_twin = [twin.step([0.5])[1] for _ in range(3)]
+    r_batch = [batch.step(np.full((2, 1), 0.5, dtype=np.float32))[1][0] for _ in range(3)]
+    np.testing.assert_allclose(r_batch, r_twin, rtol=1e-6)
+
+
+def test_the_copper_multiplier_rises_over_budget_and_never_goes_below_zero():
+    from agents.callbacks import CopperLagrangian
+
+    calls = []
+
+    class Venv:
+        def env_method(self, name, weights):
+            calls.append(weights["i_rms"])
+
+    cb = CopperLagrangian(budget=0.01, lam=0.1, lr=0.05, i_max=6.0)
+    venv = Venv()
+    logger = type("Logger", (), {"record": lambda self, key, value: None})()
+    cb.model = type("Model", (), {"get_env": lambda self: venv, "logger": logger})()
+    cb._on_training_start()
+    for n, i_rms in enumerate([1.2] + [0.0] * 10):  # 4× the budget, then none spent
+        cb.locals = {"infos": [{"i_rms": i_rms}, {"i_rms": i_rms}]}
+        cb._on_step()
+        cb._on_rollout_end()
+        if n == 0:  # (1.2/6)² = 0.04 per step, four times the budget
+            assert cb.lam == pytest.approx(0.1 + 0.05 * (0.04 / 0.01 - 1))
+    assert calls[0] == 0.1 and calls[-1] == 0.0 and cb.lam == 0.0
+    assert [lam for _, _, lam in cb.history][1:6] == pytest.approx([0.2, 0.15, 0.1, 0.05, 0.0])
+    with pytest.raises(ValueError, match="budget"):
+        CopperLagrangian(budget=0.0, lam=0.1, lr=0.05, i_max=6.0)
