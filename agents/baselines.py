@@ -119,6 +119,9 @@ class _SpeedPIPolicy:
         self.can_brake = bool(base.braking)
         # served by the env's own compiled servo (kernels.control.serve_torque)
         self.servo, self.servo_axes = servo_arrays(motoring, braking)
+        if base.action_mode == "torque" and (base.torque_feedforward or base.torque_kp):
+            raise ValueError(f"{type(self).__name__} commands the whole torque: it needs an env "
+                             f"without torque_feedforward and torque_kp")
         if base.action_mode == "torque" and not (
                 np.array_equal(base._servo, self.servo)
                 and np.array_equal(base._axes, self.servo_axes) and self.can_brake):
@@ -334,7 +337,7 @@ class TwoDofPolicy(LookupTablePolicy):
 
 
 TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
-         "lut_2dof": {"omega_n": 15.0, "preview": 0.0, "k_ff": 1.0}}
+         "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.3}}
 """The settings of the stronger classical baselines, chosen on the validation split by
 ``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``)."""
 

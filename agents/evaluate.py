@@ -1,6 +1,6 @@
 """One evaluation harness for every policy: the paper's baselines, SB3 models, callables.
 
-:func:`run_episode` steps a policy through one episode of ``EVSRM-v0`` and records the physical
+:func:`run_episode` steps a policy through one episode of ``EVSRM-v1`` and records the physical
 quantities of ``info`` per step (no access to the env's internals). :func:`episode_metrics`
 reduces a record to the table's metrics, and :func:`evaluate` does both for several seeds.
 :func:`write_table` writes Markdown and CSV.
@@ -23,13 +23,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
+import ev_srm_env  # noqa: F401  (registers EVSRM-v0 and EVSRM-v1)
 
 from .baselines import BASELINES
 from .residual import Residual, ResidualController
 
 ENV_ID = "EVSRM-v1"
-"""The env the harness, the training and the shipped agent use (``EVSRM-v0`` observes two
+"""The env the harness, the training and the shipped agent use (``EVSRM-v0`` observes three
 fields less; a model whose ``env_kwargs.json`` names no ``obs_version`` was trained on v0)."""
 SHIPPED_AGENT = Path(__file__).parent / "trained" / ENV_ID / "model.zip"
 """The trained agent shipped with the project (``"agent"`` in :func:`make_policy`); its
@@ -56,7 +56,7 @@ METRICS = {
 
 def make_env(policy: str | type | None = None, scenario: str = "paper_cycle",
              **env_kwargs) -> gym.Env:
-    """``gymnasium.make("EVSRM-v0", scenario=...)`` with the env arguments a baseline needs
+    """``gymnasium.make("EVSRM-v1", scenario=...)`` with the env arguments a baseline needs
     (its ``env_kwargs``: angles, braking) under the caller's ``env_kwargs``."""
     cls = BASELINES.get(policy, policy) if isinstance(policy, str) else policy
     if isinstance(policy, str) and policy not in BASELINES:

@@ -12,7 +12,13 @@ import numpy as np
 from gymnasium import spaces
 
 from .kernels import layout as L
-from .kernels.control import control_step, observe, serve_torque, to_physical
+from .kernels.control import (
+    control_step,
+    feedforward_torque,
+    observe,
+    serve_torque,
+    to_physical,
+)
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
@@ -100,7 +106,12 @@ class EVSRMEnv(gym.Env):
     at that speed. With ``braking=True`` a negative T* brakes at θ_on = 1° in the mirrored
     window (below); without it a negative T* coasts. This is the torque interface of the
     paper's proposed controller, which an agent (or a classical speed loop) then commands.
-    :meth:`torque_to_action` converts N·m to the action.
+    :meth:`torque_to_action` converts N·m to the action. With ``torque_feedforward=True`` the
+    command is T* = action·T_max + T_ff, T_ff the nominal model's feed-forward torque along the
+    reference (``t_ff`` of *Observation Space*, at the step's start), and ``torque_kp`` K_p
+    (N·m per m/s, 0 by default) adds K_p·(v_ref − v): the action then corrects a model-based
+    proportional speed controller, which a zero action leaves to drive (a residual action
+    structure; with both off, the action is the whole command).
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -182,8 +193,9 @@ class EVSRMEnv(gym.Env):
     theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
     params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=(),
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
-    control_tables=None, obs_version=0)``. ``control_tables`` (a
-    :class:`~ev_srm_env.steady_state.ControlTables` built for this plant) serve the torque
+    control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0)``.
+    ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
+    plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
@@ -210,6 +222,7 @@ class EVSRMEnv(gym.Env):
                  randomize: tuple[str, ...] = (), action_mode: str = "on_current",
                  theta_off_range_deg: tuple[float, float] = (11.0, 40.0), braking: bool = False,
                  control_tables: ControlTables | None = None, obs_version: int = 0,
+                 torque_feedforward: bool = False, torque_kp: float = 0.0,
                  render_mode: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
@@ -280,6 +293,19 @@ class EVSRMEnv(gym.Env):
             self._init_servo(control_tables)
         elif control_tables is not None:
             raise ValueError("control_tables serve action_mode='torque' only")
+        if not isinstance(torque_feedforward, bool):
+            raise ValueError(f"torque_feedforward must be True or False, got "
+                             f"{torque_feedforward!r}")
+        if torque_feedforward and action_mode != "torque":
+            raise ValueError("torque_feedforward applies to action_mode='torque' only")
+        self.torque_feedforward = torque_feedforward
+        if not (isinstance(torque_kp, numbers.Real) and not isinstance(torque_kp, bool)
+                and math.isfinite(torque_kp) and 0.0 <= torque_kp <= 1e3):
+            raise ValueError(f"torque_kp must be a gain in [0, 1000] N·m per m/s, got "
+                             f"{torque_kp!r}")
+        if torque_kp and action_mode != "torque":
+            raise ValueError("torque_kp applies to action_mode='torque' only")
+        self.torque_kp = float(torque_kp)
         if obs_version not in (0, 1) or isinstance(obs_version, bool):
             raise ValueError(f"obs_version must be 0 (EVSRM-v0) or 1 (EVSRM-v1), got "
                              f"{obs_version!r}")
@@ -384,6 +410,8 @@ class EVSRMEnv(gym.Env):
         k[L.K_FF_MG] = veh.mass * veh.g
         k[L.K_FF_C0], k[L.K_FF_C1] = veh.c_0, veh.c_1
         k[L.K_FF_PREVIEW] = float(self.preview[0])
+        k[L.K_TORQUE_FF] = 1.0 if self.torque_feedforward else 0.0
+        k[L.K_TORQUE_KP] = self.torque_kp
         return k
 
     def set_reward_weights(self, weights: dict[str, float]) -> None:
@@ -414,12 +442,19 @@ class EVSRMEnv(gym.Env):
         """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]
         (the control step's own map, :func:`ev_srm_env.kernels.control.to_physical`; in the
         torque mode :func:`~ev_srm_env.kernels.control.serve_torque` at the present motor
-        speed)."""
+        speed, with the feed-forward and proportional terms of the present step if the env has
+        them)."""
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
         if self.action_mode == "torque":
-            serve_torque(self._servo, self._axes, float(a[0]) * self.t_cmd_max,
-                         self.plant.omega_m, self.braking, BRAKE_ON_DEG, phys)
+            t_cmd = float(a[0]) * self.t_cmd_max
+            row = self._schedule[self._row]
+            if self.torque_feedforward:
+                t_cmd += feedforward_torque(self._k, 1.0, row[L.S_V_REF], row[L.S_PREVIEW],
+                                            row[L.S_GRADE], row[L.S_F_LOAD])
+            t_cmd += self.torque_kp * (row[L.S_V_REF] - self.plant.v)
+            serve_torque(self._servo, self._axes, t_cmd, self.plant.omega_m, self.braking,
+                         BRAKE_ON_DEG, phys)
             phys[L.A_THETA_OFF] = self.theta_off
         else:
             to_physical(self._k, a, phys)

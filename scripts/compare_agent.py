@@ -15,7 +15,8 @@ is the issue's: the agent's RMSE at most 0.75 × the reference's, at no more cop
 fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent_metrics.md`` / ``.csv``
 (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto`` also
 ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the classical
-controllers over their preview weight and feed-forward gain, and the agents.
+controllers over their preview weight (``lut_preview``) and speed-loop bandwidth (``lut_2dof``),
+and the agents.
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT
           "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)"}
 GOAL_RMSE = 0.75
 """The goal: the agent's speed RMSE at most this fraction of the best classical controller's."""
-PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4, 0.6)),
-          "lut_2dof": ("k_ff", (0.0, 0.4, 0.7, 1.0, 1.3))}
+PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
+          "lut_2dof": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0))}
 """The settings the Pareto figure sweeps (the others at their tuned values)."""
 
 

@@ -1,10 +1,13 @@
 """Evaluate policies on scenarios through one harness (:mod:`agents.evaluate`).
 
     python scripts/evaluate.py --policy fixed lut --scenario paper_cycle ece15 --seeds 0 1 2
-    python scripts/evaluate.py --policy runs/EVSRM-v0__sac__0/best_model.zip --scenario random
+    python scripts/evaluate.py --policy lut_2dof runs/EVSRM-v1__ppo__0/best/best_model.zip \
+        --scenario udds
 
-A policy is a baseline name (``fixed``: the paper's normal controller, ``lut``: its proposed one)
-or an SB3 model file (its ``vecnormalize.pkl`` beside it is applied). Writes ``metrics.md``,
+A policy is a baseline name (``fixed``: the paper's normal controller, ``lut``: its proposed one,
+``lut_preview`` and ``lut_2dof``: the stronger classical ones) or an SB3 model file (its
+``vecnormalize.pkl`` and ``env_kwargs.json`` beside it are applied). For the benchmark on the
+splits, use ``scripts/compare_agent.py``. Writes ``metrics.md``,
 ``metrics.csv`` and one speed figure per scenario under ``--out``.
 """
 
@@ -22,12 +25,12 @@ from ev_srm_env.reference import SCENARIOS
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policy", nargs="+", default=["fixed", "lut"],
-                    help="baseline names (fixed, lut) or SB3 model files")
+                    help="baseline names (fixed, lut, lut_preview, lut_2dof) or SB3 model files")
     ap.add_argument("--scenario", nargs="+", default=["paper_cycle"],
                     help=f"scenarios: random or one of {sorted(SCENARIOS)}")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="env seeds")
     ap.add_argument("--env-kwargs", default="{}",
-                    help="JSON of EVSRM-v0 arguments for every policy, e.g. "
+                    help="JSON of EVSRM-v1 arguments for every policy, e.g. "
                          "'{\"randomize\": [\"grade\", \"load\"]}' with --scenario random")
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluate",
                     help="output folder")

@@ -1,30 +1,41 @@
-"""Train an SB3 agent (PPO, SAC or TD3) on ``EVSRM-v0``.
+"""Train an SB3 agent (PPO, SAC or TD3) on ``EVSRM-v1``.
 
-    python scripts/train.py --algo sac --seed 0            # hyperparameters: scripts/hyperparams/
+    python scripts/train.py --algo ppo --seed 0            # hyperparameters: scripts/hyperparams/
     python scripts/train.py --algo ppo --timesteps 20000 --env-kwargs '{"episode_s": 10}'
 
-The hyperparameters come from ``scripts/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by the
-env id). Training envs: the ``random`` scenario with the domain randomisation of
-``--randomize``, seeded, under ``VecMonitor``. With ``n_envs`` > 1 they step in one compiled
-call (the batched env; ``--no-batched`` for DummyVecEnv), spread over numba's threads
-(``--no-parallel`` for one; ``python scripts/benchmark.py`` measures both).
+The shipped agent's command is in the README (and in its ``training.json``). The
+hyperparameters come from ``scripts/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by the
+env id). Training envs: the training split (:mod:`ev_srm_env.splits`): the ``random`` scenario
+with the domain randomisation of ``--randomize`` (all five by default), seeded below the
+split's limit, under ``VecMonitor``. With ``n_envs`` > 1 they step in one compiled call (the
+batched env; ``--no-batched`` for DummyVecEnv), spread over numba's threads (``--no-parallel``
+for one; ``python scripts/benchmark.py`` measures both). ``VecNormalize`` wraps them when the
+file asks for it.
+
+Model selection reads the validation split only: every ``--eval-freq`` steps the model drives
+every validation episode through the harness and is scored against the best classical
+controller per scenario (:func:`agents.callbacks.benchmark_score`); the best is kept.
+``--copper-budget`` makes the copper loss a constraint: a Lagrange multiplier on the ``i_rms``
+reward weight holds the training's mean (i_rms/i_max)² at that fraction of
+``--budget-reference``'s (:class:`agents.callbacks.CopperLagrangian`).
 ``--residual lut`` trains a correction of the paper's look-up-table controller instead of an
 agent acting alone (``agents/residual.py``), in an env with the controller's arguments
-(``braking=True``) under ``--env-kwargs``. ``VecNormalize`` wraps them when the file asks for
-it. The evaluation callback runs held-out
-scenarios (``--eval-scenarios``) and keeps the best model. Writes, under
-``runs/EVSRM-v0__<algo>__<seed>/``:
+(``braking=True``) under ``--env-kwargs``. Writes, under ``runs/EVSRM-v1__<algo>__<seed>/``:
 
 * ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it (and
-  ``residual.json`` for a residual agent, ``--residual``): the best on the held-out scenarios;
-* ``final/model.zip``, with the same files;
+  ``residual.json`` for a residual agent, ``--residual``): the best on the validation split;
+* ``final/model.zip``, with the same files, ``timing.json`` and ``lagrangian.json`` (the
+  multiplier's history, with ``--copper-budget``);
+* ``validation_reference.json`` (the best classical controller per validation scenario),
+  ``eval/evaluations.npz`` (the negated scores) and ``eval/validation.jsonl`` (their details);
 * ``checkpoints/`` (with their normalisation statistics, and the run's ``env_kwargs.json`` and
-  ``residual.json``), ``eval/evaluations.npz``;
+  ``residual.json``);
 * ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
 * ``args.json``: the arguments and hyperparameters of the run.
 
-``python scripts/evaluate.py --policy runs/…/best/best_model.zip`` evaluates a model beside the
-baselines.
+``python scripts/compare_agent.py --agent runs/…/best/best_model.zip --split validation``
+compares a model with the classical controllers; the test split is for the shipped agent's
+report only.
 """
 
 from __future__ import annotations
@@ -55,7 +66,7 @@ class Args:
     hyperparams: str = field(default="{}", metadata={
         "help": "JSON overriding the file's hyperparameters, e.g. '{\"learning_starts\": 100}'"})
     env_kwargs: str = field(default="{}", metadata={
-        "help": "JSON of EVSRM-v0 arguments, e.g. '{\"reward_weights\": {\"i_rms\": 0.05}}'"})
+        "help": "JSON of EVSRM-v1 arguments, e.g. '{\"reward_weights\": {\"i_rms\": 0.05}}'"})
     randomize: str = field(default="grade,load,shift,mass,wind", metadata={
         "help": "domain randomisation of the random scenario (comma-separated, '' for none; "
                 "the training split's: all five)"})
@@ -148,7 +159,7 @@ def command_line(args: Args) -> str:
 
 
 def load_hyperparams(path: Path) -> dict:
-    """The ``EVSRM-v0`` entry of an rl-zoo3 hyperparameter file."""
+    """The ``EVSRM-v1`` entry of an rl-zoo3 hyperparameter file."""
     import yaml
 
     with open(path) as f:

@@ -30,9 +30,10 @@ from ev_srm_env.splits import VALIDATION
 
 ROOT = Path(__file__).resolve().parents[1]
 GRID = {
-    "lut_preview": {"omega_n": (10.0, 15.0), "preview": (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)},
-    "lut_2dof": {"omega_n": (10.0, 15.0), "preview": (0.0, 0.2, 0.4),
-                 "k_ff": (0.4, 0.7, 1.0, 1.3)},
+    "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
+                    "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
+    "lut_2dof": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
+                 "k_ff": (0.7, 1.0, 1.3)},
 }
 CLASSES = {"lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy}
 

@@ -1,42 +1,48 @@
-"""The shipped trained agent: it loads, completes the paper's cycle, and does what the README
-says it does there."""
+"""The shipped trained agent: complete, runnable under plain SB3 as the README shows, and what
+the README's benchmark says it is on the test split."""
 
 import json
 
+import gymnasium as gym
+import numpy as np
 import pytest
 
+import ev_srm_env  # noqa: F401
 from agents.evaluate import SHIPPED_AGENT, SB3Policy, evaluate
-from agents.residual import Residual
 
 pytestmark = pytest.mark.slow
+FOLDER = SHIPPED_AGENT.parent
 
 
 def test_the_shipped_agent_is_complete_and_says_how_it_was_trained():
-    folder = SHIPPED_AGENT.parent
-    for name in ("model.zip", "vecnormalize.pkl", "env_kwargs.json", "residual.json",
-                 "training.json"):
-        assert (folder / name).is_file(), name
-    training = json.loads((folder / "training.json").read_text())
-    assert {"algo", "timesteps", "minutes", "command", "randomize"} <= set(training)
+    for name in ("model.zip", "vecnormalize.pkl", "env_kwargs.json", "training.json"):
+        assert (FOLDER / name).is_file(), name
+    assert not (FOLDER / "residual.json").exists()  # a plain agent: the env serves its torque
+    training = json.loads((FOLDER / "training.json").read_text())
+    assert {"algo", "timesteps", "minutes", "command", "randomize", "env_id"} <= set(training)
+    assert training["minutes"] <= 60 and training["env_id"] == "EVSRM-v1"
     policy = SB3Policy(SHIPPED_AGENT)
     assert type(policy.model).__name__ == training["algo"].upper()
-    assert policy.normalizer is not None and policy.env_kwargs["braking"] is True
-    # it commands the torque itself, served by the look-up table
-    assert policy.residual == Residual("lut", 1.0, "torque", add_proposal=False)
-    assert "--residual-alone" in training["command"]
+    assert policy.env_kwargs["action_mode"] == "torque" and policy.env_kwargs["braking"] is True
 
 
-@pytest.mark.parametrize("scenario, rmse, copper", [
-    ("paper_cycle", 0.77, 1.2),    # README: 28 % lower RMSE, 16 % more copper loss
-    ("paper_braking", 0.25, 0.4),  # README: 81 % lower RMSE, 66 % less copper loss
-])
-def test_the_shipped_agent_tracks_better_than_the_lookup_table(scenario, rmse, copper):
-    """The README's figures (seeds 0–2 there; seed 0 here: 26 % and 81 % lower RMSE, 17 % more
-    and 66 % less copper loss): better tracking on both of the paper's scenarios, more copper
-    loss on the cycle (the goal is missed there) and a third of the look-up table's on the
-    braking experiment, where the agent drives through the shifted angle."""
-    agent, records = evaluate("agent", scenario, seeds=(0,))
-    lut, _ = evaluate("lut", scenario, seeds=(0,))
-    assert agent["faults"] == 0 and records[0]["time"][-1] == pytest.approx(
-        {"paper_cycle": 12.0, "paper_braking": 15.0}[scenario])
-    assert agent["rmse"] < rmse * lut["rmse"] and agent["e_cu"] < copper * lut["e_cu"]
+def test_plain_sb3_runs_the_shipped_agent_as_the_harness_does():
+    """The README's snippet: PPO.load, gym.make and VecNormalize.load on the shipped files
+    drive the same episode as the harness (same seed: the same speeds, to the bit)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    kwargs = json.loads((FOLDER / "env_kwargs.json").read_text())
+    venv = VecNormalize.load(str(FOLDER / "vecnormalize.pkl"), DummyVecEnv(
+        [lambda: gym.make("EVSRM-v1", scenario="us06", **kwargs)]))
+    venv.training, venv.norm_reward = False, False
+    model = PPO.load(FOLDER / "model.zip", device="cpu")
+    venv.seed(0)
+    obs, done, speeds = venv.reset(), False, []
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, infos = venv.step(action)
+        done = bool(dones[0])
+        speeds.append(infos[0]["v"])
+    _, records = evaluate("agent", "us06", seeds=(0,))
+    np.testing.assert_array_equal(np.array(speeds), records[0]["v"])

@@ -227,3 +227,50 @@ def test_the_copper_multiplier_rises_over_budget_and_never_goes_below_zero():
     assert [lam for _, _, lam in cb.history][1:6] == pytest.approx([0.2, 0.15, 0.1, 0.05, 0.0])
     with pytest.raises(ValueError, match="budget"):
         CopperLagrangian(budget=0.0, lam=0.1, lr=0.05, i_max=6.0)
+
+
+@pytest.mark.slow
+def test_with_the_feed_forward_a_zero_action_commands_the_model_torque(params, tables):
+    env = EVSRMEnv(scenario="ece15", params=params, tables=tables, obs_version=1,
+                   torque_feedforward=True, **TORQUE)
+    obs, _ = env.reset(seed=0)
+    served = []
+    for _ in range(400):
+        t_ff = float(obs[13]) * env.t_scale  # the observation's feed-forward at the step start
+        obs, _, _, _, info = env.step([0.0])
+        served.append((info["t_cmd"], t_ff))
+    served = np.array(served)
+    assert np.abs(served[:, 1]).max() > 0.3  # the cycle accelerates within these 2 s
+    np.testing.assert_allclose(served[:, 0], served[:, 1], rtol=1e-5, atol=1e-6)
+
+
+def test_the_feed_forward_option_is_refused_where_it_means_nothing(params, tables):
+    with pytest.raises(ValueError, match="torque_feedforward applies"):
+        EVSRMEnv(params=params, tables=tables, torque_feedforward=True)
+    with pytest.raises(ValueError, match="True or False"):
+        EVSRMEnv(params=params, tables=tables, torque_feedforward=1, **TORQUE)
+    env = EVSRMEnv(params=params, tables=tables, torque_feedforward=True, **TORQUE)
+    with pytest.raises(ValueError, match="whole torque"):
+        LookupTablePolicy(env)
+
+
+@pytest.mark.slow
+def test_the_proportional_term_adds_its_gain_times_the_speed_error(params, tables):
+    kw = dict(scenario="ece15", params=params, tables=tables, obs_version=1,
+              torque_feedforward=True, **TORQUE)
+    env, twin = EVSRMEnv(torque_kp=20.0, **kw), EVSRMEnv(**kw)
+    obs, _ = env.reset(seed=0)
+    twin.reset(seed=0)
+    for _ in range(300):
+        error = float(obs[2]) * env.v_scale  # v_ref − v at the step's start
+        twin_action = twin.torque_to_action(20.0 * error)  # the same command, from outside
+        served = twin.action_to_physical(twin_action)
+        phys = env.action_to_physical([0.0])
+        assert phys.i_ref == pytest.approx(served.i_ref, rel=1e-4, abs=1e-6)
+        obs, _, _, _, info = env.step([0.0])
+        twin.step(twin_action)
+        twin.plant.state[:] = env.plant.state  # keep the twin on the same trajectory
+    with pytest.raises(ValueError, match="torque_kp"):
+        EVSRMEnv(params=params, tables=tables, torque_kp=5.0)
+    with pytest.raises(ValueError, match="torque_kp"):
+        EVSRMEnv(params=params, tables=tables, torque_kp=-1.0, **TORQUE)

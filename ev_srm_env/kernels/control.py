@@ -65,6 +65,8 @@ from .layout import (
     K_T_CMD_MAX,
     K_T_SCALE,
     K_TORQUE,
+    K_TORQUE_FF,
+    K_TORQUE_KP,
     K_V_SCALE,
     K_W_CHANGE,
     K_W_ERROR_SQ,
@@ -262,7 +264,9 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     """One control period of one vehicle.
 
     ``action`` (K_N_ACT,) normalised, finite (the caller checks), clipped here to [−1, 1]. In
-    the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m,
+    the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m
+    (plus the nominal :func:`feedforward_torque` at the step's start with ``k[K_TORQUE_FF]``,
+    and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop),
     served by the tables ``servo`` and ``axes`` (:func:`serve_torque`; unused otherwise).
     ``phys`` receives θ_on, θ_off (deg), i_ref (A) and the torque command (N·m); ``x``, ``c``,
     ``p``, the tables, ``grid``,
@@ -277,9 +281,14 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
         change += (a - prev[j]) ** 2
         prev[j] = a
     change = change / 4.0
+    step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     if k[K_TORQUE] > 0.0:
-        serve_torque(servo, axes, prev[0] * k[K_T_CMD_MAX], x[X_OMEGA], k[K_BRAKING] > 0.0,
-                     k[K_BRAKE_ON], phys)
+        t_cmd = prev[0] * k[K_T_CMD_MAX]
+        if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
+            t_cmd += feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
+                                        sched[step, S_GRADE], sched[step, S_F_LOAD])
+        t_cmd += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
+        serve_torque(servo, axes, t_cmd, x[X_OMEGA], k[K_BRAKING] > 0.0, k[K_BRAKE_ON], phys)
         phys[A_THETA_OFF] = k[K_OFF]
     else:
         to_physical(k, prev, phys)
@@ -288,7 +297,6 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
         start, stop = theta_on, theta_off
     else:  # regenerative braking: the window mirrored into the falling-inductance half
         start, stop = k[K_PERIOD_DEG] - theta_off, k[K_PERIOD_DEG] - theta_on
-    step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     c[C_THETA_ON] = start * DEG
     c[C_THETA_OFF] = stop * DEG
     c[C_I_REF] = abs(i_ref)

@@ -139,7 +139,9 @@ K_FF_MG = 29      # m·g (N)
 K_FF_C0 = 30      # rolling resistance C_0 (-)
 K_FF_C1 = 31      # rolling resistance C_1 (s²/m²)
 K_FF_PREVIEW = 32  # the first preview time t_p (s): the reference's slope is taken over it
-N_CONTROL = 33
+K_TORQUE_FF = 33  # 1: the torque mode adds the nominal feed-forward torque to the action's
+K_TORQUE_KP = 34  # the torque mode adds K_p·(v_ref − v) too (N·m per m/s)
+N_CONTROL = 35
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
