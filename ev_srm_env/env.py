@@ -17,6 +17,7 @@ from .kernels.control import (
     feedforward_torque,
     observe,
     serve_torque,
+    servo_limits,
     to_physical,
 )
 from .magnetics import MagneticTables
@@ -47,7 +48,7 @@ A_SCALE = 1.0
 HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
                   "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
                   "offset_deg", "grade", "t_cmd")
-REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq")
+REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq", "action_sq")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
 BRAKE_ON_DEG = BRAKE_THETA_ON_DEG  # θ_on of a braking torque command in the torque mode
 
@@ -109,9 +110,11 @@ class EVSRMEnv(gym.Env):
     :meth:`torque_to_action` converts N·m to the action. With ``torque_feedforward=True`` the
     command is T* = action·T_max + T_ff, T_ff the nominal model's feed-forward torque along the
     reference (``t_ff`` of *Observation Space*, at the step's start), and ``torque_kp`` K_p
-    (N·m per m/s, 0 by default) adds K_p·(v_ref − v): the action then corrects a model-based
-    proportional speed controller, which a zero action leaves to drive (a residual action
-    structure; with both off, the action is the whole command).
+    (N·m per m/s, 0 by default) adds K_p·(v_ref − v): the action then corrects this base, a
+    model-based proportional speed controller, which a zero action leaves to drive (a residual
+    action structure; with both off, the action is the whole command). The base is clipped to
+    the tables' reach at the present speed, and a correction spans ±2·T_max
+    (:attr:`t_cmd_max` doubles), so that it can always reverse the base.
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -159,15 +162,17 @@ class EVSRMEnv(gym.Env):
     ## Rewards
 
     Per step, with e = |v_ref − v|/v_scale, r = −e − w_e·e² − w_i·(i_rms/i_max)²
-    − w_r·ripple/T_scale − w_a·‖a − a_prev‖²/4. The weights come from ``reward_weights`` (keys
-    ``error_sq``, ``i_rms``, ``ripple``, ``action_change``; all 0 by default). ``error_sq``
-    weighs large errors more, as a speed RMSE does. With the default weights r ∈
+    − w_r·ripple/T_scale − w_a·‖a − a_prev‖²/4 − w_s·‖a‖²/n_actions. The weights come from
+    ``reward_weights`` (keys ``error_sq``, ``i_rms``, ``ripple``, ``action_change``,
+    ``action_sq``; all 0 by default). ``error_sq`` weighs large errors more, as a speed RMSE
+    does; ``action_sq`` charges the action's size, which suits a residual action (a correction
+    of the torque mode's base: it stays 0 unless correcting pays). With the default weights r ∈
     [−(v_max + margin)/v_scale, 0]: about −2 at worst, 0 for perfect tracking. It is returned as
     a Python float.
 
     A fault (see *Episode End*) ends the episode, and since every reward is ≤ 0 an agent could
     otherwise learn to end a bad episode early (SAC did, by driving backwards). The fault step
-    therefore also receives −(2 + 4·w_e + w_i + w_r + w_a) for each step left in the episode, at
+    therefore also receives −(2 + 4·w_e + w_i + w_r + w_a + w_s) for each step left, at
     most 200: at least the discounted worst case of carrying on, for any discount γ ≤ 0.995.
 
     ## Starting State
@@ -289,10 +294,6 @@ class EVSRMEnv(gym.Env):
         self._servo, self._axes = np.zeros((L.N_SERVO, 2, 2)), np.array([0.0, 1.0, 0.0, 1.0])
         self.t_cmd_max = 0.0
         """Torque command (N·m) at action +1 in the torque mode (0 in the others)."""
-        if action_mode == "torque":
-            self._init_servo(control_tables)
-        elif control_tables is not None:
-            raise ValueError("control_tables serve action_mode='torque' only")
         if not isinstance(torque_feedforward, bool):
             raise ValueError(f"torque_feedforward must be True or False, got "
                              f"{torque_feedforward!r}")
@@ -306,6 +307,10 @@ class EVSRMEnv(gym.Env):
         if torque_kp and action_mode != "torque":
             raise ValueError("torque_kp applies to action_mode='torque' only")
         self.torque_kp = float(torque_kp)
+        if action_mode == "torque":
+            self._init_servo(control_tables)
+        elif control_tables is not None:
+            raise ValueError("control_tables serve action_mode='torque' only")
         if obs_version not in (0, 1) or isinstance(obs_version, bool):
             raise ValueError(f"obs_version must be 0 (EVSRM-v0) or 1 (EVSRM-v1), got "
                              f"{obs_version!r}")
@@ -362,6 +367,8 @@ class EVSRMEnv(gym.Env):
             raise ValueError(f"the tables' θ_on span {used.min()}…{used.max()}° is outside "
                              f"theta_on_range_deg {self.theta_on_range}")
         self.t_cmd_max = float(np.max(tables.lut.torque))
+        if self.torque_feedforward or self.torque_kp:  # a correction can reverse the base
+            self.t_cmd_max *= 2.0
 
     def torque_to_action(self, t_cmd) -> np.ndarray:
         """The normalised action (float32, shape (1,), or (n, 1) for an array of n) of torque
@@ -391,6 +398,7 @@ class EVSRMEnv(gym.Env):
         k[L.K_W_RIPPLE] = self.weights["ripple"]
         k[L.K_W_CHANGE] = self.weights["action_change"]
         k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
+        k[L.K_W_ACTION_SQ] = self.weights["action_sq"]
         k[L.K_OBS_LIMIT] = OBS_LIMIT
         k[L.K_TORQUE] = 1.0 if self.action_mode == "torque" else 0.0
         k[L.K_T_CMD_MAX] = self.t_cmd_max
@@ -423,6 +431,7 @@ class EVSRMEnv(gym.Env):
         self._k[L.K_W_RIPPLE] = self.weights["ripple"]
         self._k[L.K_W_CHANGE] = self.weights["action_change"]
         self._k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
+        self._k[L.K_W_ACTION_SQ] = self.weights["action_sq"]
 
     def _set_limits(self) -> None:
         """Limits and the episode's schedule: the reference, its previews and the disturbances
@@ -447,14 +456,18 @@ class EVSRMEnv(gym.Env):
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
         if self.action_mode == "torque":
-            t_cmd = float(a[0]) * self.t_cmd_max
             row = self._schedule[self._row]
+            base = 0.0
             if self.torque_feedforward:
-                t_cmd += feedforward_torque(self._k, 1.0, row[L.S_V_REF], row[L.S_PREVIEW],
-                                            row[L.S_GRADE], row[L.S_F_LOAD])
-            t_cmd += self.torque_kp * (row[L.S_V_REF] - self.plant.v)
-            serve_torque(self._servo, self._axes, t_cmd, self.plant.omega_m, self.braking,
-                         BRAKE_ON_DEG, phys)
+                base = feedforward_torque(self._k, 1.0, row[L.S_V_REF], row[L.S_PREVIEW],
+                                          row[L.S_GRADE], row[L.S_F_LOAD])
+            base += self.torque_kp * (row[L.S_V_REF] - self.plant.v)
+            if base != 0.0:
+                bottom, top = servo_limits(self._servo, self._axes, self.plant.omega_m,
+                                           self.braking)
+                base = min(max(base, bottom), top)
+            serve_torque(self._servo, self._axes, base + float(a[0]) * self.t_cmd_max,
+                         self.plant.omega_m, self.braking, BRAKE_ON_DEG, phys)
             phys[L.A_THETA_OFF] = self.theta_off
         else:
             to_physical(self._k, a, phys)

@@ -274,3 +274,20 @@ def test_the_proportional_term_adds_its_gain_times_the_speed_error(params, table
         EVSRMEnv(params=params, tables=tables, torque_kp=5.0)
     with pytest.raises(ValueError, match="torque_kp"):
         EVSRMEnv(params=params, tables=tables, torque_kp=-1.0, **TORQUE)
+
+
+def test_a_full_correction_reverses_a_saturated_base_and_its_size_is_charged(params, tables):
+    """With a base the correction spans ±2·T_max: a proportional base saturated forwards
+    (a large speed error) still brakes at action −1; ``action_sq`` charges w·a²."""
+    kw = dict(scenario=from_arrays([0, 2.0], [0.6, 0.6]), params=params, tables=tables,
+              torque_kp=200.0, **TORQUE)
+    env = EVSRMEnv(**kw)
+    env.reset(seed=0)
+    assert env.t_cmd_max == pytest.approx(2 * EVSRMEnv(params=params, tables=tables,
+                                                       **TORQUE).t_cmd_max)
+    assert env.action_to_physical([0.0]).i_ref > 5.0  # 200 N·m/(m/s) × 0.6 m/s: at the limit
+    assert env.action_to_physical([-1.0]).i_ref < 0.0  # reversed: braking
+    charged = EVSRMEnv(reward_weights={"action_sq": 0.5}, **kw)
+    charged.reset(seed=0)
+    r0, r1 = env.step([0.4])[1], charged.step([0.4])[1]
+    assert r0 - r1 == pytest.approx(0.5 * 0.4 ** 2, rel=1e-5)

@@ -68,6 +68,7 @@ from .layout import (
     K_TORQUE_FF,
     K_TORQUE_KP,
     K_V_SCALE,
+    K_W_ACTION_SQ,
     K_W_CHANGE,
     K_W_ERROR_SQ,
     K_W_I_RMS,
@@ -265,8 +266,9 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
 
     ``action`` (K_N_ACT,) normalised, finite (the caller checks), clipped here to [−1, 1]. In
     the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m
-    (plus the nominal :func:`feedforward_torque` at the step's start with ``k[K_TORQUE_FF]``,
-    and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop),
+    (plus a base: the nominal :func:`feedforward_torque` at the step's start with
+    ``k[K_TORQUE_FF]`` and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop, clipped
+    to the tables' reach),
     served by the tables ``servo`` and ``axes`` (:func:`serve_torque`; unused otherwise).
     ``phys`` receives θ_on, θ_off (deg), i_ref (A) and the torque command (N·m); ``x``, ``c``,
     ``p``, the tables, ``grid``,
@@ -276,19 +278,26 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     """
     n_act = int(k[K_N_ACT])
     change = 0.0
+    size = 0.0
     for j in range(n_act):
         a = min(max(action[j], -1.0), 1.0)
         change += (a - prev[j]) ** 2
+        size += a * a
         prev[j] = a
     change = change / 4.0
+    size = size / n_act
     step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     if k[K_TORQUE] > 0.0:
-        t_cmd = prev[0] * k[K_T_CMD_MAX]
+        base = 0.0
         if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
-            t_cmd += feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
-                                        sched[step, S_GRADE], sched[step, S_F_LOAD])
-        t_cmd += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
-        serve_torque(servo, axes, t_cmd, x[X_OMEGA], k[K_BRAKING] > 0.0, k[K_BRAKE_ON], phys)
+            base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
+                                      sched[step, S_GRADE], sched[step, S_F_LOAD])
+        base += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
+        if base != 0.0:  # within reach, so that a full correction can always reverse it
+            bottom, top = servo_limits(servo, axes, x[X_OMEGA], k[K_BRAKING] > 0.0)
+            base = min(max(base, bottom), top)
+        serve_torque(servo, axes, base + prev[0] * k[K_T_CMD_MAX], x[X_OMEGA],
+                     k[K_BRAKING] > 0.0, k[K_BRAKE_ON], phys)
         phys[A_THETA_OFF] = k[K_OFF]
     else:
         to_physical(k, prev, phys)
@@ -319,7 +328,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     reward = (-err - k[K_W_ERROR_SQ] * err * err
               - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
               - k[K_W_RIPPLE] * (y[Y_T_MAX] - y[Y_T_MIN]) / k[K_T_SCALE]
-              - k[K_W_CHANGE] * change)
+              - k[K_W_CHANGE] * change - k[K_W_ACTION_SQ] * size)
     fault = FAULT_NONE
     if v > ep[E_V_FAULT]:
         fault = FAULT_OVERSPEED
@@ -328,7 +337,8 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     if fault != FAULT_NONE:
         # the worst step reward for each step left (at most FAULT_PENALTY_STEPS): ending an
         # episode by a fault must never pay, when every step's reward is ≤ 0
-        worst = 2.0 + 4.0 * k[K_W_ERROR_SQ] + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
+        worst = (2.0 + 4.0 * k[K_W_ERROR_SQ] + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
+                 + k[K_W_ACTION_SQ])
         left = min(ep[E_MAX_STEPS] - ep[E_STEP], FAULT_PENALTY_STEPS)
         reward -= worst * max(left, 1.0)
     return reward, fault, rows, finite

@@ -122,7 +122,7 @@ K_W_CHANGE = 14   # reward weight of ‖a − a_prev‖²/4
 K_OBS_LIMIT = 15  # observation clip (normalised units)
 K_W_ERROR_SQ = 16  # reward weight of ((v_ref − v)/v_scale)²
 K_TORQUE = 17     # 1: the action is a torque command served by the servo tables; 0: angles
-K_T_CMD_MAX = 18  # torque command at action +1 (N·m)
+K_T_CMD_MAX = 18  # torque command (or correction, with a base) at action +1 (N·m)
 K_BRAKE_ON = 19   # θ_on of a braking torque command (deg), mirrored like a negative i_ref
 K_N_EXTRA = 20    # observation fields between f_load and the previous action: 0 (v0) or 3 (v1)
 K_INT_DECAY = 21  # per-step decay of the leaky speed-error integral, exp(−control_dt/τ)
@@ -141,7 +141,8 @@ K_FF_C1 = 31      # rolling resistance C_1 (s²/m²)
 K_FF_PREVIEW = 32  # the first preview time t_p (s): the reference's slope is taken over it
 K_TORQUE_FF = 33  # 1: the torque mode adds the nominal feed-forward torque to the action's
 K_TORQUE_KP = 34  # the torque mode adds K_p·(v_ref − v) too (N·m per m/s)
-N_CONTROL = 35
+K_W_ACTION_SQ = 35  # reward weight of ‖a‖²/n_act (the action's size: a residual's cost)
+N_CONTROL = 36
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
