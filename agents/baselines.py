@@ -64,6 +64,7 @@ import math
 import numpy as np
 
 from ev_srm_env.kernels import layout as L
+from ev_srm_env.kernels.control import ROLLBACK_SPEED as _KERNEL_ROLLBACK_SPEED
 from ev_srm_env.kernels.control import feedforward_torques, serve_torques, servo_limits_many
 from ev_srm_env.steady_state import (
     BRAKE_THETA_ON_DEG,
@@ -78,9 +79,9 @@ from ev_srm_env.steady_state import (
     servo_arrays,
 )
 
-ROLLBACK_SPEED = 0.01
+ROLLBACK_SPEED = _KERNEL_ROLLBACK_SPEED
 """m/s: below −ROLLBACK_SPEED, with a forward reference and a backward torque, the controllers
-command no current (rollback supervision)."""
+command no current (rollback supervision; the torque mode's base applies the same rule)."""
 
 
 def _static(table: TurnOnTable) -> TurnOnTable:

@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from .kernels import layout as L
 from .kernels.control import (
+    ROLLBACK_SPEED,
     control_step,
     feedforward_torque,
     observe,
@@ -114,7 +115,10 @@ class EVSRMEnv(gym.Env):
     model-based proportional speed controller, which a zero action leaves to drive (a residual
     action structure; with both off, the action is the whole command). The base is clipped to
     the tables' reach at the present speed, and a correction spans ±2·T_max
-    (:attr:`t_cmd_max` doubles), so that it can always reverse the base.
+    (:attr:`t_cmd_max` doubles), so that it can always reverse the base. Like the classical
+    controllers, the base commands nothing while the vehicle rolls backwards (v < −1 cm/s)
+    against a forward reference and the last period's torque acted backwards (rollback
+    supervision, e.g. under a large angle shift).
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -462,6 +466,9 @@ class EVSRMEnv(gym.Env):
                 base = feedforward_torque(self._k, 1.0, row[L.S_V_REF], row[L.S_PREVIEW],
                                           row[L.S_GRADE], row[L.S_F_LOAD])
             base += self.torque_kp * (row[L.S_V_REF] - self.plant.v)
+            if (self.plant.v < -ROLLBACK_SPEED and row[L.S_V_REF] >= 0.0
+                    and self._y[L.Y_T_MEAN] < 0.0):
+                base = 0.0
             if base != 0.0:
                 bottom, top = servo_limits(self._servo, self._axes, self.plant.omega_m,
                                            self.braking)

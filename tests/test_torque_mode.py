@@ -291,3 +291,17 @@ def test_a_full_correction_reverses_a_saturated_base_and_its_size_is_charged(par
     charged.reset(seed=0)
     r0, r1 = env.step([0.4])[1], charged.step([0.4])[1]
     assert r0 - r1 == pytest.approx(0.5 * 0.4 ** 2, rel=1e-5)
+
+
+def test_the_base_supervises_a_rollback_as_the_classical_controllers_do(params, tables):
+    """Rolling backwards against a forward reference, with the last period's torque acting
+    backwards, the base commands nothing; with a forward torque it drives again."""
+    env = EVSRMEnv(scenario=from_arrays([0, 2.0], [0.3, 0.3]), params=params, tables=tables,
+                   torque_feedforward=True, torque_kp=47.2, **TORQUE)
+    env.reset(seed=0)
+    assert env.action_to_physical([0.0]).i_ref > 0.0  # 0.3 m/s behind: the base drives
+    env.plant.state[3] = -0.05  # X_V: rolling back
+    env._y[0] = -0.5  # Y_T_MEAN: the last period's torque acted backwards
+    assert env.action_to_physical([0.0]).i_ref == 0.0
+    env._y[0] = 0.5  # it pulls forwards: the base drives again
+    assert env.action_to_physical([0.0]).i_ref > 0.0

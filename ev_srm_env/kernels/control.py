@@ -97,6 +97,10 @@ from .layout import (
 from .plant import step_plant
 
 DEG = math.pi / 180
+ROLLBACK_SPEED = 0.01
+"""m/s: below −ROLLBACK_SPEED, with a forward reference and a backward torque in the last
+period, the torque mode's base commands nothing (the classical controllers' rollback
+supervision, :data:`agents.baselines.ROLLBACK_SPEED`)."""
 
 
 @njit(cache=True)
@@ -268,7 +272,8 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m
     (plus a base: the nominal :func:`feedforward_torque` at the step's start with
     ``k[K_TORQUE_FF]`` and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop, clipped
-    to the tables' reach),
+    to the tables' reach, and 0 while the last period's torque drives the vehicle backwards
+    against a forward reference),
     served by the tables ``servo`` and ``axes`` (:func:`serve_torque`; unused otherwise).
     ``phys`` receives θ_on, θ_off (deg), i_ref (A) and the torque command (N·m); ``x``, ``c``,
     ``p``, the tables, ``grid``,
@@ -293,6 +298,9 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
             base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
                                       sched[step, S_GRADE], sched[step, S_F_LOAD])
         base += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
+        if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
+                and y[Y_T_MEAN] < 0.0):
+            base = 0.0  # driven backwards by the last period's torque: the base supervises
         if base != 0.0:  # within reach, so that a full correction can always reverse it
             bottom, top = servo_limits(servo, axes, x[X_OMEGA], k[K_BRAKING] > 0.0)
             base = min(max(base, bottom), top)
