@@ -1,7 +1,14 @@
-"""Policies that drive ``ev_srm_env``: the paper's two controllers (:mod:`agents.baselines`),
-the evaluation harness (:mod:`agents.evaluate`) and the paper's experiments
-(:mod:`agents.paper`)."""
+"""Policies that drive ``ev_srm_env``: the paper's two controllers and the stronger classical
+ones (:mod:`agents.baselines`), the evaluation harness (:mod:`agents.evaluate`), the training
+callbacks (:mod:`agents.callbacks`) and the paper's experiments (:mod:`agents.paper`)."""
 
-from .baselines import FixedAnglePolicy, LookupTablePolicy
+from .baselines import (
+    FeedforwardPPolicy,
+    FixedAnglePolicy,
+    LookupTablePolicy,
+    PreviewLookupTablePolicy,
+    TwoDofPolicy,
+)
 
-__all__ = ["FixedAnglePolicy", "LookupTablePolicy"]
+__all__ = ["FeedforwardPPolicy", "FixedAnglePolicy", "LookupTablePolicy",
+           "PreviewLookupTablePolicy", "TwoDofPolicy"]

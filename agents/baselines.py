@@ -337,6 +337,36 @@ class TwoDofPolicy(LookupTablePolicy):
         return out
 
 
+FFP_KP = 47.2
+"""N·m per m/s: the proportional gain of :class:`FeedforwardPPolicy`, 2·ω_n·J_eq·GR/r with the
+tuned 2-DOF bandwidth ω_n = 25 rad/s and the default preset's J_eq = 0.00902 kg·m²."""
+
+
+class FeedforwardPPolicy:
+    """The torque interface's base alone: the env serves the nominal model's feed-forward torque
+    plus K_p·(v_ref − v) (:data:`FFP_KP`), with the rollback supervision, through the look-up
+    table (``EVSRMEnv(action_mode="torque", torque_feedforward=True, torque_kp=K_p)``), and the
+    policy adds nothing. A classical controller (the 2-DOF one without its integrator), and the
+    point a residual agent in that env starts from. Needs an env made with :attr:`env_kwargs`."""
+
+    env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True,
+                  "action_mode": "torque", "torque_feedforward": True, "torque_kp": FFP_KP}
+
+    def __init__(self, env):
+        base = env.unwrapped
+        got = {k: getattr(base, {"theta_off_deg": "theta_off"}.get(k, k)) for k in self.env_kwargs}
+        if got != self.env_kwargs:
+            raise ValueError(f"FeedforwardPPolicy needs an env with {self.env_kwargs}, got {got}")
+
+    def reset(self) -> None:
+        """Nothing to reset: the base is the env's."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's signature: a zero correction, shape (1,) or (n_envs, 1)."""
+        obs = np.asarray(observation)
+        return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32), state
+
+
 TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
          "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.3}}
 """The settings of the stronger classical baselines, chosen on the validation split by
@@ -344,9 +374,11 @@ TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
 
 
 BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
-             "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy}
+             "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
+             "lut_ffp": FeedforwardPPolicy}
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
-the two stronger classical baselines built on the latter (preview; feed-forward + PI)."""
-CLASSICAL = ("lut", "lut_preview", "lut_2dof")
+the stronger classical baselines built on the latter (preview; feed-forward + PI;
+feed-forward + P in the env's torque interface)."""
+CLASSICAL = ("lut", "lut_preview", "lut_2dof", "lut_ffp")
 """The classical controllers an agent is compared with (the best per scenario); the fixed-angle
 one is far behind on every scenario and left out."""

@@ -16,7 +16,7 @@ fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent_metrics.md``
 (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto`` also
 ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the classical
 controllers over their preview weight (``lut_preview``) and speed-loop bandwidth (``lut_2dof``),
-and the agents.
+the paper's LUT, ``lut_ffp`` and the agents.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ from ev_srm_env.splits import SPLITS
 
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT (paper)",
-          "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)"}
+          "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)",
+          "lut_ffp": "feed-forward + P, torque interface"}
 GOAL_RMSE = 0.75
 """The goal: the agent's speed RMSE at most this fraction of the best classical controller's."""
 PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
@@ -93,8 +94,10 @@ def write_goal_table(rows: list[dict], md: Path, csv_path: Path, split: str,
     return text
 
 
-def pareto(split, agents: dict[str, dict], out: Path) -> None:
-    """The Pareto figure: speed RMSE against copper loss per scenario of ``split``."""
+def pareto(split, fixed_points: dict[str, dict], out: Path) -> None:
+    """The Pareto figure: speed RMSE against copper loss per scenario of ``split``: the swept
+    controllers of :data:`PARETO`, and ``fixed_points`` (``{label: run_split result}``: the
+    controllers without a swept setting, and the agents)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -109,15 +112,13 @@ def pareto(split, agents: dict[str, dict], out: Path) -> None:
             res = run_split(classes[name](env, **{key: value}), split)
             points += [(name, f"{key}={value:g}", s, m["rmse"], m["e_cu"], m["faults"])
                        for s, (m, _) in res.items()]
-    lut = run_split("lut", split)
-    points += [("lut", "", s, m["rmse"], m["e_cu"], m["faults"]) for s, (m, _) in lut.items()]
-    for label, res in agents.items():
+    for label, res in fixed_points.items():
         points += [(label, "", s, m["rmse"], m["e_cu"], m["faults"]) for s, (m, _) in res.items()]
     with open(out / "pareto.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["controller", "setting", "scenario", "rmse", "e_cu", "faults"])
         w.writerows(points)
-    scenarios = list(lut)
+    scenarios = [s for s, _, _ in split.jobs()]
     fig, axes = plt.subplots(2, (len(scenarios) + 1) // 2, figsize=(4 * ((len(scenarios) + 1)
                                                                          // 2), 7))
     for ax, scenario in zip(axes.ravel(), scenarios, strict=False):
@@ -125,10 +126,11 @@ def pareto(split, agents: dict[str, dict], out: Path) -> None:
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")
+        marks = {"lut": ("k^", 7), "lut_ffp": ("gD", 6)}
         for p in points:
             if p[2] == scenario and p[0] not in PARETO:
-                ax.plot(p[4], p[3], "k^" if p[0] == "lut" else "r*", ms=9 if p[0] != "lut"
-                        else 7, label=p[0])
+                style, size = marks.get(p[0], ("r*", 10))
+                ax.plot(p[4], p[3], style, ms=size, label=p[0])
         ax.set(title=scenario, xlabel="copper loss (J)", ylabel="speed RMSE (m/s)")
         ax.grid(alpha=0.3)
     axes.ravel()[0].legend(fontsize=7)
@@ -186,7 +188,7 @@ def main(argv=None) -> int:
     print(f"tuned classical settings: {json.dumps(TUNED)}")
     _traces(results, split, args.out)
     if args.pareto:
-        pareto(split, {label: results[label] for label in labels}, args.out)
+        pareto(split, {name: results[name] for name in ("lut", "lut_ffp", *labels)}, args.out)
     met = sum(r["goal"] == "meets" for r in goal)
     print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")
     return 0

@@ -307,8 +307,11 @@ def train(args: Args) -> Path:
          "timesteps": timesteps, "n_envs": n_envs, "command": command_line(args)},
         indent=2, default=str))
     t0 = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=args.progress_bar,
-                tb_log_name="tb")
+    try:
+        model.learn(total_timesteps=timesteps, callback=callbacks,
+                    progress_bar=args.progress_bar, tb_log_name="tb")
+    except KeyboardInterrupt:  # stopped by hand: keep what was learnt, and say so
+        print(f"interrupted at {model.num_timesteps} steps; saving the final model", flush=True)
     elapsed = time.perf_counter() - t0
     save_beside(run / "final")
     model.save(run / "final" / "model.zip")

@@ -305,3 +305,17 @@ def test_the_base_supervises_a_rollback_as_the_classical_controllers_do(params, 
     assert env.action_to_physical([0.0]).i_ref == 0.0
     env._y[0] = 0.5  # it pulls forwards: the base drives again
     assert env.action_to_physical([0.0]).i_ref > 0.0
+
+
+def test_the_feed_forward_p_controller_is_the_torque_interfaces_base(params, tables):
+    from agents.baselines import FFP_KP, FeedforwardPPolicy
+
+    gr_r = params.drivetrain.gear_ratio / params.vehicle.r_wheel
+    j_eq = params.motor.j_m + params.vehicle.k_m * params.vehicle.mass / gr_r ** 2
+    assert FFP_KP == pytest.approx(2 * 25.0 * j_eq * gr_r, rel=1e-3)  # the 2-DOF's ω_n
+    env = EVSRMEnv(params=params, tables=tables, **FeedforwardPPolicy.env_kwargs)
+    policy = FeedforwardPPolicy(env)
+    action, _ = policy.predict(np.zeros((3, 15)))
+    assert action.shape == (3, 1) and not action.any()
+    with pytest.raises(ValueError, match="FeedforwardPPolicy needs"):
+        FeedforwardPPolicy(EVSRMEnv(params=params, tables=tables, **TORQUE))

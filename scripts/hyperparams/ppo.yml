@@ -1,8 +1,12 @@
-# SB3 PPO on EVSRM-v1, in rl-zoo3's format (python -m rl_zoo3.train --algo ppo --env EVSRM-v1
-# --gym-packages ev_srm_env --conf-file scripts/hyperparams/ppo.yml). scripts/train.py reads
-# the same file.
+# SB3 PPO on EVSRM-v1, in rl-zoo3's format; scripts/train.py reads the same file. The shipped
+# agent's (agents/trained/EVSRM-v1/training.json): with rl-zoo3,
+#   python -m rl_zoo3.train --algo ppo --env EVSRM-v1 --gym-packages ev_srm_env \
+#       --conf-file scripts/hyperparams/ppo.yml --env-kwargs action_mode:"'torque'" \
+#       braking:True torque_feedforward:True torque_kp:47.2
+# (rl-zoo3 has neither the copper multiplier nor the validation split's model selection of
+# scripts/train.py: use train.py for those).
 EVSRM-v1:
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 6.5e6
   policy: 'MlpPolicy'
   n_envs: 8
   normalize: "{'norm_obs': True, 'norm_reward': True}"
@@ -11,7 +15,7 @@ EVSRM-v1:
   n_epochs: 10
   gamma: 0.98
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: lin_3e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-3.5)"
