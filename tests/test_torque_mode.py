@@ -140,22 +140,23 @@ def test_the_feed_forward_carries_the_cruise_torque():
     fifth of it. The paper's controller, with no model, ends with its integrator holding about
     what the model gives."""
     env = make_env("lut_2dof", "paper_braking")
+
+    def drive(policy, seconds=4.4):
+        """The last observation and the PI's integrator after ``seconds`` of the episode."""
+        obs, _ = env.reset(seed=0)
+        state = None
+        for _ in range(int(seconds / env.unwrapped.control_dt)):
+            action, state = policy.predict(obs, state)
+            obs, *_ = env.step(action)
+        return obs, state
+
     policy = TwoDofPolicy(env)
-    obs, _ = env.reset(seed=0)
-    state = None
-    for _ in range(int(4.4 / env.unwrapped.control_dt)):
-        action, state = policy.predict(obs, state)
-        obs, *_ = env.step(action)
+    obs, state = drive(policy)
     ff = float(policy.feedforward(np.atleast_2d(obs))[0])
     # 16 N of road load (rolling 4.9 N, axle 11.4 N) × r/GR and 0.06 N·m of motor-side drag
     assert ff == pytest.approx(0.216, abs=0.005)
     assert abs(state[0]) < 0.2 * ff
-    plain = LookupTablePolicy(env)
-    obs, _ = env.reset(seed=0)
-    state = None
-    for _ in range(int(4.4 / env.unwrapped.control_dt)):
-        action, state = plain.predict(obs, state)
-        obs, *_ = env.step(action)
+    _, state = drive(LookupTablePolicy(env))
     assert state[0] == pytest.approx(ff, rel=0.3)  # the PI alone ends where the model starts
 
 
