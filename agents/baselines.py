@@ -73,7 +73,7 @@ from ev_srm_env.steady_state import (
     ControlTables,
     TurnOnTable,
     braking_table,
-    control_fingerprint,
+    check_control_tables,
     load_control_tables,
     select_turn_on,
     servo_arrays,
@@ -232,11 +232,7 @@ class _SpeedPIPolicy:
 
 def _check_tables(env, tables: ControlTables) -> None:
     """Tables built for another motor, converter or dt would command the wrong currents."""
-    if not np.allclose(control_fingerprint(env.unwrapped.plant), tables.fingerprint,
-                       rtol=1e-9, atol=0):
-        raise ValueError("the control tables were built for another motor, converter, dt or "
-                         "magnetic tables than this env's plant: build them for it with "
-                         "ev_srm_env.steady_state.build_control_tables(Plant(params, tables))")
+    check_control_tables(env.unwrapped.plant, tables)
 
 
 class FixedAnglePolicy(_SpeedPIPolicy):

@@ -30,7 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from ev_srm_env.splits import TRAIN, VALIDATION, Split
 
 from .baselines import CLASSICAL
-from .evaluate import evaluate
+from .evaluate import evaluate, evaluate_split
 
 PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "preview_s")
 """Env arguments that shape the profiles and the plant, which a reference controller shares
@@ -71,9 +71,7 @@ class ModelPolicy:
 
 def split_metrics(policy, split: Split, env_kwargs: dict | None = None) -> dict[str, dict]:
     """``{scenario: metrics}`` of ``policy`` over ``split`` (metrics averaged over seeds)."""
-    return {scenario: evaluate(policy, scenario, seeds=seeds,
-                               env_kwargs={**kwargs, **(env_kwargs or {})})[0]
-            for scenario, seeds, kwargs in split.jobs()}
+    return {s: m for s, (m, _) in evaluate_split(policy, split, env_kwargs).items()}
 
 
 def best_classical(split: Split, env_kwargs: dict | None = None,

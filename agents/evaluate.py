@@ -270,6 +270,14 @@ def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),
     return mean, records
 
 
+def evaluate_split(policy, split, env_kwargs: dict | None = None) -> dict[str, tuple[dict, list]]:
+    """:func:`evaluate` over every job of ``split`` (:class:`ev_srm_env.splits.Split`):
+    ``{scenario: (metrics, records)}``; ``env_kwargs`` go under each job's own."""
+    return {scenario: evaluate(policy, scenario, seeds=seeds,
+                               env_kwargs={**kwargs, **(env_kwargs or {})})
+            for scenario, seeds, kwargs in split.jobs()}
+
+
 def _cell(key: str, value) -> str:
     if key == "t98":
         return " / ".join(f"{lv:.3g}: {'never' if math.isinf(t) else f'{t:.3f}'}"

@@ -12,15 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .kernels import layout as L
-from .kernels.control import (
-    ROLLBACK_SPEED,
-    control_step,
-    feedforward_torque,
-    observe,
-    serve_torque,
-    servo_limits,
-    to_physical,
-)
+from .kernels.control import control_step, observe, serve_torque_action, to_physical
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
@@ -28,7 +20,7 @@ from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
 from .steady_state import (
     BRAKE_THETA_ON_DEG,
     ControlTables,
-    control_fingerprint,
+    check_control_tables,
     load_control_tables,
     lut_servo,
 )
@@ -352,14 +344,7 @@ class EVSRMEnv(gym.Env):
         """The torque mode's servo tables: the look-up table of ``tables`` (default: the
         shipped ones), checked against this plant, θ_off and θ_on range."""
         tables = load_control_tables() if tables is None else tables
-        if not isinstance(tables, ControlTables):
-            raise ValueError(f"control_tables must be a ControlTables, got {type(tables)!r}")
-        if not np.allclose(control_fingerprint(self.plant), tables.fingerprint, rtol=1e-9,
-                           atol=0):
-            raise ValueError("control_tables were built for another motor, converter, dt or "
-                             "magnetic tables than this env's plant: build them with "
-                             "ev_srm_env.steady_state.build_control_tables(Plant(params, "
-                             "tables)) and pass control_tables=")
+        check_control_tables(self.plant, tables)
         if abs(self.theta_off - tables.proposed.theta_off_deg) > 1e-9:
             raise ValueError(f"action_mode='torque' serves the tables' θ_off = "
                              f"{tables.proposed.theta_off_deg}°: theta_off_deg must be that, "
@@ -398,11 +383,7 @@ class EVSRMEnv(gym.Env):
         k[L.K_V_SCALE] = self.v_scale
         k[L.K_OMEGA_SCALE] = self.omega_scale
         k[L.K_T_SCALE] = self.t_scale
-        k[L.K_W_I_RMS] = self.weights["i_rms"]
-        k[L.K_W_RIPPLE] = self.weights["ripple"]
-        k[L.K_W_CHANGE] = self.weights["action_change"]
-        k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
-        k[L.K_W_ACTION_SQ] = self.weights["action_sq"]
+        self._pack_weights(k)
         k[L.K_OBS_LIMIT] = OBS_LIMIT
         k[L.K_TORQUE] = 1.0 if self.action_mode == "torque" else 0.0
         k[L.K_T_CMD_MAX] = self.t_cmd_max
@@ -431,11 +412,14 @@ class EVSRMEnv(gym.Env):
         next step on, e.g. a Lagrange multiplier on ``i_rms`` during training. In a batch the
         vehicles share the first env's constants, so set it on every env (``env_method``)."""
         self.weights = _check_weights({**self.weights, **weights})
-        self._k[L.K_W_I_RMS] = self.weights["i_rms"]
-        self._k[L.K_W_RIPPLE] = self.weights["ripple"]
-        self._k[L.K_W_CHANGE] = self.weights["action_change"]
-        self._k[L.K_W_ERROR_SQ] = self.weights["error_sq"]
-        self._k[L.K_W_ACTION_SQ] = self.weights["action_sq"]
+        self._pack_weights(self._k)
+
+    def _pack_weights(self, k: np.ndarray) -> None:
+        """The reward weights into the control constants ``k`` (layout ``K_W_*``)."""
+        for term, index in (("i_rms", L.K_W_I_RMS), ("ripple", L.K_W_RIPPLE),
+                            ("action_change", L.K_W_CHANGE), ("error_sq", L.K_W_ERROR_SQ),
+                            ("action_sq", L.K_W_ACTION_SQ)):
+            k[index] = self.weights[term]
 
     def _set_limits(self) -> None:
         """Limits and the episode's schedule: the reference, its previews and the disturbances
@@ -459,23 +443,9 @@ class EVSRMEnv(gym.Env):
         them)."""
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
-        if self.action_mode == "torque":
-            row = self._schedule[self._row]
-            base = 0.0
-            if self.torque_feedforward:
-                base = feedforward_torque(self._k, 1.0, row[L.S_V_REF], row[L.S_PREVIEW],
-                                          row[L.S_GRADE], row[L.S_F_LOAD])
-            base += self.torque_kp * (row[L.S_V_REF] - self.plant.v)
-            if (self.plant.v < -ROLLBACK_SPEED and row[L.S_V_REF] >= 0.0
-                    and self._y[L.Y_T_MEAN] < 0.0):
-                base = 0.0
-            if base != 0.0:
-                bottom, top = servo_limits(self._servo, self._axes, self.plant.omega_m,
-                                           self.braking)
-                base = min(max(base, bottom), top)
-            serve_torque(self._servo, self._axes, base + float(a[0]) * self.t_cmd_max,
-                         self.plant.omega_m, self.braking, BRAKE_ON_DEG, phys)
-            phys[L.A_THETA_OFF] = self.theta_off
+        if self.action_mode == "torque":  # the control step's own serve, at the present step
+            serve_torque_action(self._k, self._servo, self._axes, float(a[0]), self.plant.state,
+                                self._y, self._schedule, self._row, phys)
         else:
             to_physical(self._k, a, phys)
         return PhysicalAction(*phys[:3].tolist())

@@ -199,6 +199,18 @@ def control_fingerprint(plant: Plant) -> np.ndarray:
                      float(np.sum(plant.tables.torque))], dtype=float)
 
 
+def check_control_tables(plant: Plant, tables: ControlTables) -> None:
+    """Refuses ``tables`` built for another motor, converter, dt or magnetic tables than
+    ``plant``'s (they would command the wrong currents), naming the remedy."""
+    if not isinstance(tables, ControlTables):
+        raise ValueError(f"control tables must be a ControlTables, got {type(tables)!r}")
+    if not np.allclose(control_fingerprint(plant), tables.fingerprint, rtol=1e-9, atol=0):
+        raise ValueError("the control tables were built for another motor, converter, dt or "
+                         "magnetic tables than this env's plant: build them for it with "
+                         "ev_srm_env.steady_state.build_control_tables(Plant(params, "
+                         "tables))")
+
+
 def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RPM,
                          theta_on_deg=DEFAULT_THETA_ON_DEG, i_ref=DEFAULT_CURRENTS,
                          torque_cmd=DEFAULT_TORQUE_CMD,

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.baselines import CLASSICAL, TUNED, PreviewLookupTablePolicy, TwoDofPolicy
-from agents.evaluate import SHIPPED_AGENT, evaluate, make_env, write_table
+from agents.evaluate import SHIPPED_AGENT, evaluate_split, make_env, write_table
 from ev_srm_env.splits import SPLITS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,12 +43,6 @@ GOAL_RMSE = 0.75
 PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
           "lut_2dof": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0))}
 """The settings the Pareto figure sweeps (the others at their tuned values)."""
-
-
-def run_split(policy, split) -> dict[str, tuple[dict, list]]:
-    """``{scenario: (metrics, records)}`` of ``policy`` over every job of ``split``."""
-    return {scenario: evaluate(policy, scenario, seeds=seeds, env_kwargs=kwargs)
-            for scenario, seeds, kwargs in split.jobs()}
 
 
 def goal_rows(results: dict, agent: str) -> list[dict]:
@@ -96,7 +90,7 @@ def write_goal_table(rows: list[dict], md: Path, csv_path: Path, split: str,
 
 def pareto(split, fixed_points: dict[str, dict], out: Path) -> None:
     """The Pareto figure: speed RMSE against copper loss per scenario of ``split``: the swept
-    controllers of :data:`PARETO`, and ``fixed_points`` (``{label: run_split result}``: the
+    controllers of :data:`PARETO`, and ``fixed_points`` (``{label: evaluate_split result}``: the
     controllers without a swept setting, and the agents)."""
     import matplotlib
 
@@ -109,7 +103,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path) -> None:
     for name, (key, values) in PARETO.items():
         for value in values:
             print(f"pareto: {name} {key} = {value}", flush=True)
-            res = run_split(classes[name](env, **{key: value}), split)
+            res = evaluate_split(classes[name](env, **{key: value}), split)
             points += [(name, f"{key}={value:g}", s, m["rmse"], m["e_cu"], m["faults"])
                        for s, (m, _) in res.items()]
     for label, res in fixed_points.items():
@@ -170,12 +164,12 @@ def main(argv=None) -> int:
     results = {}
     for name in ("fixed", *CLASSICAL):
         print(f"{name} on the {split.name} split", flush=True)
-        results[name] = run_split(name, split)
+        results[name] = evaluate_split(name, split)
     labels = {}
     for n, path in enumerate(agents):
         label = "agent" if n == 0 else f"agent {n + 1} ({path.parent.name})"
         print(f"{label}: {path}", flush=True)
-        results[label] = run_split(str(path), split)
+        results[label] = evaluate_split(str(path), split)
         labels[label] = path
     rows = [(LABELS.get(name, name), scenario, res[scenario][0])
             for name, res in results.items() for scenario in res]

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.baselines import PreviewLookupTablePolicy, TwoDofPolicy
-from agents.evaluate import evaluate, make_env
+from agents.evaluate import evaluate_split, make_env
 from ev_srm_env.splits import VALIDATION
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,8 +40,7 @@ CLASSES = {"lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy}
 
 def validation_metrics(policy) -> dict[str, dict]:
     """``{scenario: metrics}`` of ``policy`` (a name or an object) over the validation split."""
-    return {scenario: evaluate(policy, scenario, seeds=seeds, env_kwargs=kwargs)[0]
-            for scenario, seeds, kwargs in VALIDATION.jobs()}
+    return {s: m for s, (m, _) in evaluate_split(policy, VALIDATION).items()}
 
 
 def main(argv=None) -> int:

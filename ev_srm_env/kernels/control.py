@@ -234,6 +234,30 @@ def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
 
 
 @njit(cache=True)
+def serve_torque_action(k, servo, axes, a, x, y, sched, step, phys):
+    """Serve the torque mode's action ``a`` (normalised, within [−1, 1]) at state ``x``, last
+    outputs ``y`` and schedule row ``step`` (the step's start): the command a·``k[K_T_CMD_MAX]``
+    plus the base (the nominal :func:`feedforward_torque` with ``k[K_TORQUE_FF]``, and
+    ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop), the base clipped to the tables'
+    reach and 0 while the last period's torque drives the vehicle backwards against a forward
+    reference (rollback supervision). Writes ``phys`` as :func:`serve_torque`, θ_off included."""
+    base = 0.0
+    if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
+        base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
+                                  sched[step, S_GRADE], sched[step, S_F_LOAD])
+    base += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
+    if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
+            and y[Y_T_MEAN] < 0.0):
+        base = 0.0  # driven backwards by the last period's torque: the base supervises
+    if base != 0.0:  # within reach, so that a full correction can always reverse it
+        bottom, top = servo_limits(servo, axes, x[X_OMEGA], k[K_BRAKING] > 0.0)
+        base = min(max(base, bottom), top)
+    serve_torque(servo, axes, base + a * k[K_T_CMD_MAX], x[X_OMEGA], k[K_BRAKING] > 0.0,
+                 k[K_BRAKE_ON], phys)
+    phys[A_THETA_OFF] = k[K_OFF]
+
+
+@njit(cache=True)
 def serve_torques(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
     """:func:`serve_torque` for arrays ``t_cmd`` (N·m) and ``omega_m`` (rad/s) of one length;
     ``phys`` (n, N_PHYSICAL) receives the rows."""
@@ -293,20 +317,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     size = size / n_act
     step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     if k[K_TORQUE] > 0.0:
-        base = 0.0
-        if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
-            base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
-                                      sched[step, S_GRADE], sched[step, S_F_LOAD])
-        base += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
-        if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
-                and y[Y_T_MEAN] < 0.0):
-            base = 0.0  # driven backwards by the last period's torque: the base supervises
-        if base != 0.0:  # within reach, so that a full correction can always reverse it
-            bottom, top = servo_limits(servo, axes, x[X_OMEGA], k[K_BRAKING] > 0.0)
-            base = min(max(base, bottom), top)
-        serve_torque(servo, axes, base + prev[0] * k[K_T_CMD_MAX], x[X_OMEGA],
-                     k[K_BRAKING] > 0.0, k[K_BRAKE_ON], phys)
-        phys[A_THETA_OFF] = k[K_OFF]
+        serve_torque_action(k, servo, axes, prev[0], x, y, sched, step, phys)
     else:
         to_physical(k, prev, phys)
     theta_on, theta_off, i_ref = phys[A_THETA_ON], phys[A_THETA_OFF], phys[A_I_REF]
