@@ -60,12 +60,14 @@ in place of a model.
 from __future__ import annotations
 
 import math
+from typing import Any, Protocol
 
 import numpy as np
 
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.kernels.control import ROLLBACK_SPEED as _KERNEL_ROLLBACK_SPEED
 from ev_srm_env.kernels.control import feedforward_torques, serve_torques, servo_limits_many
+from ev_srm_env.params import PlantParams, paper_1hp_8_6
 from ev_srm_env.steady_state import (
     BRAKE_THETA_ON_DEG,
     FIXED_ANGLES_DEG,
@@ -333,22 +335,50 @@ class TwoDofPolicy(LookupTablePolicy):
         return out
 
 
-FFP_KP = 47.2
-"""N·m per m/s: the proportional gain of :class:`FeedforwardPPolicy`, 2·ω_n·J_eq·GR/r with the
-tuned 2-DOF bandwidth ω_n = 25 rad/s and the default preset's J_eq = 0.00902 kg·m²."""
+TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
+         "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.3},
+         "lut_ffp": {"omega_n": 60.0}}
+"""The settings of the stronger classical baselines, chosen on the validation split by
+``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``)."""
+
+
+def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
+    """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
+    bandwidth ``omega_n`` (rad/s): 2·ω_n·J_eq·GR/r, with J_eq = J_m + k_m·m·(r/GR)² the inertia
+    (kg·m²) seen at the motor shaft (eqs 9–11) of ``params`` (the default preset if None)."""
+    if not (isinstance(omega_n, (int, float)) and math.isfinite(omega_n) and omega_n > 0):
+        raise ValueError(f"omega_n must be a finite number > 0 (rad/s), got {omega_n!r}")
+    p = paper_1hp_8_6() if params is None else params
+    gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
+    j_eq = p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / gr_r ** 2
+    return round(2.0 * float(omega_n) * j_eq * gr_r, 1)
+
+
+FFP_KP = ffp_gain(TUNED["lut_ffp"]["omega_n"])
+"""N·m per m/s: the proportional gain of the tuned :class:`FeedforwardPPolicy`."""
 
 
 class FeedforwardPPolicy:
     """The torque interface's base alone: the env serves the nominal model's feed-forward torque
-    plus K_p·(v_ref − v) (:data:`FFP_KP`), with the rollback supervision, through the look-up
-    table (``EVSRMEnv(action_mode="torque", torque_feedforward=True, torque_kp=K_p)``), and the
-    policy adds nothing. A classical controller (the 2-DOF one without its integrator), and the
-    point a residual agent in that env starts from. Needs an env made with :attr:`env_kwargs`."""
+    plus K_p·(v_ref − v), K_p = :func:`ffp_gain` (ω_n), with the rollback supervision, through
+    the look-up table (``EVSRMEnv(action_mode="torque", torque_feedforward=True,
+    torque_kp=K_p)``), and the policy adds nothing. A classical controller (the 2-DOF one
+    without its integrator), and the point a residual agent in that env starts from.
+
+    ``omega_n`` (rad/s) defaults to the one tuned on the validation split
+    (:data:`TUNED`); the env must be made with the instance's :attr:`env_kwargs` (``env=None``
+    skips the check, for the harness, which makes the env from them)."""
 
     env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True,
-                  "action_mode": "torque", "torque_feedforward": True, "torque_kp": FFP_KP}
+                  "action_mode": "torque", "torque_feedforward": True,
+                  "torque_kp": FFP_KP}
+    """The env arguments of the tuned controller (an instance's hold its own ``torque_kp``)."""
 
-    def __init__(self, env):
+    def __init__(self, env=None, omega_n: float | None = None):
+        self.omega_n = float(TUNED["lut_ffp"]["omega_n"] if omega_n is None else omega_n)
+        self.env_kwargs = {**type(self).env_kwargs, "torque_kp": ffp_gain(self.omega_n)}
+        if env is None:
+            return
         base = env.unwrapped
         got = {k: getattr(base, {"theta_off_deg": "theta_off"}.get(k, k)) for k in self.env_kwargs}
         if got != self.env_kwargs:
@@ -363,15 +393,19 @@ class FeedforwardPPolicy:
         return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32), state
 
 
-TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
-         "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.3}}
-"""The settings of the stronger classical baselines, chosen on the validation split by
-``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``)."""
+class Baseline(Protocol):
+    """A controller class of :data:`BASELINES`: ``cls(env)`` makes one for ``env``, which must be
+    made with the env arguments ``cls.env_kwargs``."""
+
+    env_kwargs: dict
+
+    def __call__(self, env: Any, /) -> Any: ...
 
 
-BASELINES = {"fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
-             "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
-             "lut_ffp": FeedforwardPPolicy}
+BASELINES: dict[str, Baseline] = {
+    "fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
+    "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
+    "lut_ffp": FeedforwardPPolicy}
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
 the stronger classical baselines built on the latter (preview; feed-forward + PI;
 feed-forward + P in the env's torque interface)."""

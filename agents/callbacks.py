@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -32,7 +33,10 @@ from ev_srm_env.splits import TRAIN, VALIDATION, Split
 from .baselines import CLASSICAL
 from .evaluate import evaluate, evaluate_split
 
-PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "preview_s")
+if TYPE_CHECKING:
+    from ev_srm_env.env import EVSRMEnv
+
+PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "preview_s", "random_drive")
 """Env arguments that shape the profiles and the plant, which a reference controller shares
 with the agent (its action interface stays its own)."""
 
@@ -69,18 +73,21 @@ class ModelPolicy:
         return self.controller.act(context, action), state
 
 
-def split_metrics(policy, split: Split, env_kwargs: dict | None = None) -> dict[str, dict]:
-    """``{scenario: metrics}`` of ``policy`` over ``split`` (metrics averaged over seeds)."""
-    return {s: m for s, (m, _) in evaluate_split(policy, split, env_kwargs).items()}
+def split_metrics(policy, split: Split, env_kwargs: dict | None = None,
+                  progress=None) -> dict[str, dict]:
+    """``{scenario: metrics}`` of ``policy`` over ``split`` (metrics averaged over seeds);
+    ``progress`` as :func:`agents.evaluate.evaluate`'s."""
+    return {s: m for s, (m, _) in evaluate_split(policy, split, env_kwargs, progress).items()}
 
 
 def best_classical(split: Split, env_kwargs: dict | None = None,
-                   names=CLASSICAL) -> dict[str, dict]:
+                   names=CLASSICAL, progress=None) -> dict[str, dict]:
     """Per scenario of ``split``, the classical controller of ``names`` with the least speed
     RMSE: ``{scenario: {"name", "rmse", "e_cu", "faults"}}``, in envs with the agent's
-    :data:`PROFILE_ARGS` of ``env_kwargs`` (the same profiles and plant)."""
+    :data:`PROFILE_ARGS` of ``env_kwargs`` (the same profiles and plant). ``progress``: as
+    :func:`agents.evaluate.evaluate`'s."""
     shared = {k: v for k, v in (env_kwargs or {}).items() if k in PROFILE_ARGS}
-    table = {name: split_metrics(name, split, shared) for name in names}
+    table = {name: split_metrics(name, split, shared, progress) for name in names}
     out = {}
     for scenario in table[names[0]]:
         name = min(names, key=lambda n: table[n][scenario]["rmse"])
@@ -165,7 +172,7 @@ def reference_cost(policy: str, env_kwargs: dict, seeds=TRAIN.random_seeds[-8:])
 
     kwargs = {"randomize": TRAIN.randomize,
               **{k: v for k, v in env_kwargs.items() if k in PROFILE_ARGS}}
-    i_max = make_env(policy, "random", **kwargs).unwrapped.i_max
+    i_max = cast("EVSRMEnv", make_env(policy, "random", **kwargs).unwrapped).i_max
     _, records = evaluate(policy, "random", seeds=seeds, env_kwargs=kwargs)
     return float(np.mean(np.concatenate([(r["i_rms"] / i_max) ** 2 for r in records])))
 

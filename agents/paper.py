@@ -3,8 +3,8 @@
 :func:`run_experiments` runs both controllers on ``paper_cycle`` and ``paper_braking`` through
 the evaluation harness. :func:`check_claims` tests the paper's seven claims on those records and
 on the steady-state tables. Each claim is a :class:`Claim` that says whether it holds and with
-which numbers. ``scripts/reproduce_paper.py`` draws the figures and writes the tables, and
-``tests/test_paper.py`` asserts every claim.
+which numbers. ``ev-srm-reproduce`` (:mod:`agents.commands.reproduce`) draws the figures and
+writes the tables, and ``tests/test_paper.py`` asserts every claim.
 """
 
 from __future__ import annotations
@@ -34,9 +34,12 @@ class Claim(NamedTuple):
     evidence: str
 
 
-def run_experiments(seeds=(0,)) -> dict[tuple[str, str], tuple[dict, list[dict]]]:
-    """Both baselines on both paper scenarios: ``{(policy, scenario): (metrics, records)}``."""
-    return {(pol, sc): evaluate(pol, sc, seeds=seeds) for sc in SCENARIOS for pol in POLICIES}
+def run_experiments(seeds=(0,), progress=None) -> dict[tuple[str, str], tuple[dict, list[dict]]]:
+    """Both baselines on both paper scenarios: ``{(policy, scenario): (metrics, records)}``.
+    ``progress``: as :func:`agents.evaluate.evaluate`'s (told of each of the 4 × ``len(seeds)``
+    episodes)."""
+    return {(pol, sc): evaluate(pol, sc, seeds=seeds, progress=progress)
+            for sc in SCENARIOS for pol in POLICIES}
 
 
 def _at(record: dict, t: float) -> int:

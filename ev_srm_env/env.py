@@ -3,20 +3,22 @@
 from __future__ import annotations
 
 import math
-import numbers
 import os
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from . import _validate as V
+from ._validate import MAX_DURATION_S, ArgumentTypeError
 from .kernels import layout as L
 from .kernels.control import control_step, observe, serve_torque_action, to_physical
 from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
-from .reference import RANDOMIZE, Scenario, get_scenario, random_scenario
+from .reference import RANDOMIZE, Scenario, check_scenario, get_scenario, random_scenario
 from .steady_state import (
     BRAKE_THETA_ON_DEG,
     ControlTables,
@@ -46,15 +48,24 @@ OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised u
 BRAKE_ON_DEG = BRAKE_THETA_ON_DEG  # θ_on of a braking torque command in the torque mode
 
 
-def _check_weights(weights: dict) -> dict[str, float]:
-    """Reward weights: known keys, finite, ≥ 0; the missing ones 0."""
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward weight: with speeds bounded (the fault limits, scenarios ≤ 100 m/s) every
+reward term is bounded, and weights up to this keep every reward finite."""
+MAX_OVERSPEED_FACTOR = 10.0
+"""Largest ``overspeed_factor``: the fault must still end a runaway."""
+
+
+def _check_weights(weights) -> dict[str, float]:
+    """Reward weights: known keys, finite, in [0, MAX_REWARD_WEIGHT]; the missing ones 0."""
+    if not isinstance(weights, Mapping):
+        raise ArgumentTypeError(f"reward_weights must be a dict of {REWARD_TERMS} to weights, "
+                                f"got {weights!r}")
     unknown = set(weights) - set(REWARD_TERMS)
     if unknown:
-        raise ValueError(f"unknown reward_weights {sorted(unknown)}; use {REWARD_TERMS}")
-    if any(not (isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w)
-                and w >= 0) for w in weights.values()):
-        raise ValueError(f"reward_weights must be finite and ≥ 0, got {weights}")
-    return {k: float(weights.get(k, 0.0)) for k in REWARD_TERMS}
+        raise ValueError(f"unknown reward_weights {sorted(unknown, key=str)}; use {REWARD_TERMS}")
+    checked = {k: V.number(f"reward_weights[{k!r}]", w, lo=0.0, hi=MAX_REWARD_WEIGHT)
+               for k, w in weights.items()}
+    return {k: checked.get(k, 0.0) for k in REWARD_TERMS}
 
 
 class PhysicalAction(NamedTuple):
@@ -81,8 +92,8 @@ class EVSRMEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)`` mapped linearly onto the physical ranges. Out-of-range values
-    are clipped; NaN or inf raises ``ValueError``. :meth:`action_to_physical` and
-    :meth:`physical_to_action` convert between the two.
+    are clipped; NaN or inf raises ``ValueError``, a bool or complex action ``TypeError``.
+    :meth:`action_to_physical` and :meth:`physical_to_action` convert between the two.
 
     | index | name  | unit | at −1                        | at +1             |
     |-------|-------|------|------------------------------|-------------------|
@@ -107,7 +118,8 @@ class EVSRMEnv(gym.Env):
     model-based proportional speed controller, which a zero action leaves to drive (a residual
     action structure; with both off, the action is the whole command). The base is clipped to
     the tables' reach at the present speed, and a correction spans ±2·T_max
-    (:attr:`t_cmd_max` doubles), so that it can always reverse the base. Like the classical
+    (:attr:`t_cmd_max` doubles), so that it can always reverse the base, or
+    ±``torque_correction`` N·m if given (a finer action, of less authority). Like the classical
     controllers, the base commands nothing while the vehicle rolls backwards (v < −1 cm/s)
     against a forward reference and the last period's torque acted backwards (rollback
     supervision, e.g. under a large angle shift).
@@ -178,7 +190,9 @@ class EVSRMEnv(gym.Env):
     (:func:`~ev_srm_env.reference.random_scenario`), and with ``randomize`` the switches
     ``grade`` and ``load`` (random grade and extra-load events), ``shift`` (angle-shift events
     of 5–35°, a position-sensor offset as in ``paper_braking``), ``mass`` (×0.8–1.2) and
-    ``wind`` (head-wind ±3 m/s), all from ``np_random``.
+    ``wind`` (head-wind ±3 m/s), all from ``np_random``. ``random_drive`` (a share in [0, 1],
+    default 0) replaces that share of its segments with regulation-like drives (a training
+    option: see :func:`~ev_srm_env.reference.random_scenario`).
 
     ## Episode End
 
@@ -194,13 +208,28 @@ class EVSRMEnv(gym.Env):
     theta_on_range_deg=(-15.0, 10.0), reward_weights=None, preview_s=(0.1, 0.2, 0.3),
     params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=(),
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
-    control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0)``.
+    control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
+    random_drive=0.0, torque_correction=None, render_mode=None)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
     ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
+
+    Every argument is checked on construction: a wrong type raises ``TypeError``, a value out
+    of range ``ValueError``, each naming the argument. NumPy scalars count as numbers, a bool
+    is not a number (nor a number a bool). ``episode_s`` and a scenario's duration are at most
+    3600 s (:data:`ev_srm_env._validate.MAX_DURATION_S`: the schedule is precomputed), scenario
+    speeds at most 100 m/s, reward weights at most 10⁶ (:data:`MAX_REWARD_WEIGHT`, so that
+    every reward stays finite), ``overspeed_factor`` in (1, 10], ``control_dt`` at most 1 s.
+    A bool or complex action raises ``TypeError``; a ``step()`` after ``terminated`` or
+    ``truncated`` raises ``RuntimeError`` until ``reset()``.
+
+    Worker processes started by *spawn* or *forkserver* (``AsyncVectorEnv(...,
+    context="spawn")``, the default on macOS and Windows) have not imported ``ev_srm_env``, so
+    the plain id ``"EVSRM-v1"`` is unknown there: use ``"ev_srm_env:EVSRM-v1"``, which makes
+    ``gymnasium.make`` import the package (and register the ids) first.
 
     ## Version History
 
@@ -224,6 +253,7 @@ class EVSRMEnv(gym.Env):
                  theta_off_range_deg: tuple[float, float] = (11.0, 40.0), braking: bool = False,
                  control_tables: ControlTables | None = None, obs_version: int = 0,
                  torque_feedforward: bool = False, torque_kp: float = 0.0,
+                 random_drive: float = 0.0, torque_correction: float | None = None,
                  render_mode: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
@@ -231,93 +261,85 @@ class EVSRMEnv(gym.Env):
         self.render_mode = render_mode
         self._history: list[tuple[float, ...]] = []  # one row of HISTORY_FIELDS per step
         self._trace = None
-        self._figure = None
-        self.random = scenario == "random"
-        unknown = set(randomize) - set(RANDOMIZE)
-        if unknown:
-            raise ValueError(f"unknown randomize switches {sorted(unknown)}; use {RANDOMIZE}")
+        self._dashboard = None  # an ev_srm_env.dashboard.Dashboard, built by the first render
+        if not isinstance(scenario, (str, Scenario)):
+            raise ArgumentTypeError(f"scenario must be a name or a Scenario, got {scenario!r}")
+        self.random = isinstance(scenario, str) and scenario == "random"
+        self.randomize = V.names("randomize", randomize, RANDOMIZE)
         if randomize and not self.random:
             raise ValueError("randomize applies to the 'random' scenario only")
-        self.randomize = tuple(randomize)
-        if not (isinstance(episode_s, (int, float)) and math.isfinite(episode_s)
-                and episode_s >= 1.0):
-            raise ValueError(f"episode_s must be ≥ 1 s, got {episode_s!r}")
-        self.episode_s = float(episode_s)
+        self.random_drive = V.number("random_drive", random_drive, lo=0.0, hi=1.0)
+        if random_drive and not self.random:
+            raise ValueError("random_drive applies to the 'random' scenario only")
+        self.episode_s = V.number("episode_s", episode_s, lo=1.0, hi=MAX_DURATION_S, unit="s")
         if self.random:  # a placeholder until reset draws the episode's profile
             self.scenario = random_scenario(np.random.default_rng(0), self.episode_s)
-        else:
-            self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
-        if not isinstance(self.scenario, Scenario):
-            raise ValueError(f"scenario must be a name or a Scenario, got {scenario!r}")
+        else:  # a Scenario built by hand is checked as make_scenario checks a new one
+            self.scenario = (get_scenario(scenario) if isinstance(scenario, str)
+                             else check_scenario(scenario))
+        if params is not None and not isinstance(params, PlantParams):
+            raise ArgumentTypeError(f"params must be a PlantParams, got {params!r}")
+        if tables is not None and not isinstance(tables, MagneticTables):
+            raise ArgumentTypeError(f"tables must be MagneticTables, got {type(tables).__name__}")
         self.plant = Plant(paper_1hp_8_6() if params is None else params, tables)
         self.base_params = self.plant.params
         dt = self.plant.dt
-        n_sub = control_dt / dt if control_dt > 0 else -1.0
-        if not (math.isfinite(n_sub) and n_sub >= 1 and abs(n_sub - round(n_sub)) < 1e-6):
+        n_sub = V.number("control_dt", control_dt, lo=0.0, lo_open=True, hi=1.0, unit="s") / dt
+        # relative: a float32 control_dt (5e-3 → 0.004999999888) is still 2500 sub-steps
+        if not (n_sub >= 1 and abs(n_sub - round(n_sub)) < 1e-6 * n_sub):
             raise ValueError(f"control_dt must be a positive multiple of the plant's dt = {dt} s, "
                              f"got {control_dt!r}")
         self.n_sub = int(round(n_sub))
         self.control_dt = self.n_sub * dt
-        lo, hi = (float(x) for x in theta_on_range_deg)
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"theta_on_range_deg must be (low, high) with low < high, got "
-                             f"{theta_on_range_deg!r}")
+        lo, hi = V.pair("theta_on_range_deg", theta_on_range_deg, unit="deg")
+        theta_off_deg = V.number("theta_off_deg", theta_off_deg, unit="deg")
         period_deg = math.degrees(self.plant.params.motor.period)
         if max(abs(lo), abs(hi)) > period_deg:
             raise ValueError(f"theta_on_range_deg must lie within ±{period_deg:.6g} deg (one "
                              f"electrical period), got {theta_on_range_deg!r}")
-        if not (math.isfinite(theta_off_deg) and hi + 1.0 <= theta_off_deg < lo + period_deg):
+        if not hi + 1.0 <= theta_off_deg < lo + period_deg:
             raise ValueError(f"theta_off_deg must be in [{hi + 1.0}, {lo + period_deg}) deg: at "
                              f"least 1° after the largest θ_on and less than one period after "
                              f"the smallest, got {theta_off_deg!r}")
         self.theta_on_range = (lo, hi)
         self.theta_off = float(theta_off_deg)
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {sorted(ACTION_MODES)}, got "
-                             f"{action_mode!r}")
-        self.action_mode = action_mode
+        self.action_mode = V.choice("action_mode", action_mode, ACTION_MODES)
         self.n_act = len(ACTION_MODES[action_mode])
-        off_lo, off_hi = (float(x) for x in theta_off_range_deg)
-        if action_mode == "on_off_current" and not (
-                math.isfinite(off_lo) and math.isfinite(off_hi)
-                and hi + 1.0 <= off_lo < off_hi < lo + period_deg):
+        off_lo, off_hi = V.pair("theta_off_range_deg", theta_off_range_deg, unit="deg")
+        if action_mode == "on_off_current" and not hi + 1.0 <= off_lo < off_hi < lo + period_deg:
             raise ValueError(f"theta_off_range_deg must be (low, high) with {hi + 1.0} ≤ low < "
                              f"high < {lo + period_deg} deg, got {theta_off_range_deg!r}")
         self.theta_off_range = (off_lo, off_hi)
-        if not isinstance(braking, bool):
-            raise ValueError(f"braking must be True or False, got {braking!r}")
-        self.braking = braking
+        self.braking = V.flag("braking", braking)
         self._servo, self._axes = np.zeros((L.N_SERVO, 2, 2)), np.array([0.0, 1.0, 0.0, 1.0])
         self.t_cmd_max = 0.0
         """Torque command (N·m) at action +1 in the torque mode (0 in the others)."""
-        if not isinstance(torque_feedforward, bool):
-            raise ValueError(f"torque_feedforward must be True or False, got "
-                             f"{torque_feedforward!r}")
+        self.torque_feedforward = V.flag("torque_feedforward", torque_feedforward)
         if torque_feedforward and action_mode != "torque":
             raise ValueError("torque_feedforward applies to action_mode='torque' only")
-        self.torque_feedforward = torque_feedforward
-        if not (isinstance(torque_kp, numbers.Real) and not isinstance(torque_kp, bool)
-                and math.isfinite(torque_kp) and 0.0 <= torque_kp <= 1e3):
-            raise ValueError(f"torque_kp must be a gain in [0, 1000] N·m per m/s, got "
-                             f"{torque_kp!r}")
+        self.torque_kp = V.number("torque_kp", torque_kp, lo=0.0, hi=1e3, unit="N·m per m/s")
         if torque_kp and action_mode != "torque":
             raise ValueError("torque_kp applies to action_mode='torque' only")
-        self.torque_kp = float(torque_kp)
+        self.torque_correction = (None if torque_correction is None else V.number(
+            "torque_correction", torque_correction, lo=0.0, hi=1e3, lo_open=True, unit="N·m"))
+        if torque_correction is not None and not (self.torque_feedforward or self.torque_kp):
+            raise ValueError("torque_correction is the range of a correction of a base: it needs "
+                             "torque_feedforward=True or torque_kp > 0")
+        if control_tables is not None and not isinstance(control_tables, ControlTables):
+            raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
+                                    f"{type(control_tables).__name__}")
         if action_mode == "torque":
             self._init_servo(control_tables)
         elif control_tables is not None:
             raise ValueError("control_tables serve action_mode='torque' only")
-        if obs_version not in (0, 1) or isinstance(obs_version, bool):
-            raise ValueError(f"obs_version must be 0 (EVSRM-v0) or 1 (EVSRM-v1), got "
-                             f"{obs_version!r}")
-        self.obs_version = int(obs_version)
-        self.weights = _check_weights(dict(reward_weights or {}))
-        self.preview = np.asarray(preview_s, dtype=float)
-        if (self.preview.shape != (3,) or not np.all(np.isfinite(self.preview))
-                or not np.all((self.preview > 0) & (self.preview <= 10.0))):
+        # 0 (EVSRM-v0) or 1 (EVSRM-v1)
+        self.obs_version = V.number("obs_version", obs_version, lo=0, hi=1, integer=True)
+        self.weights = _check_weights({} if reward_weights is None else reward_weights)
+        self.preview = V.numbers_array("preview_s", preview_s, shape=(3,))
+        if not np.all((self.preview > 0) & (self.preview <= 10.0)):
             raise ValueError(f"preview_s must be three times in (0, 10] s, got {preview_s!r}")
-        if not (math.isfinite(overspeed_factor) and overspeed_factor > 1):
-            raise ValueError(f"overspeed_factor must be > 1, got {overspeed_factor!r}")
+        overspeed_factor = V.number("overspeed_factor", overspeed_factor, lo=1.0, lo_open=True,
+                                    hi=MAX_OVERSPEED_FACTOR)
         p = self.plant.params
         self.v_scale = 0.6
         self.omega_scale = p.drivetrain.gear_ratio * self.v_scale / p.vehicle.r_wheel
@@ -339,6 +361,7 @@ class EVSRMEnv(gym.Env):
         self._obs = np.zeros(len(self.obs_fields), dtype=np.float32)
         self._steps = -1  # no episode yet: reset() first
         self._stepped = False
+        self._ended = False  # the episode terminated or truncated: reset() next
 
     def _init_servo(self, tables: ControlTables | None) -> None:
         """The torque mode's servo tables: the look-up table of ``tables`` (default: the
@@ -356,7 +379,9 @@ class EVSRMEnv(gym.Env):
             raise ValueError(f"the tables' θ_on span {used.min()}…{used.max()}° is outside "
                              f"theta_on_range_deg {self.theta_on_range}")
         self.t_cmd_max = float(np.max(tables.lut.torque))
-        if self.torque_feedforward or self.torque_kp:  # a correction can reverse the base
+        if self.torque_correction is not None:
+            self.t_cmd_max = self.torque_correction
+        elif self.torque_feedforward or self.torque_kp:  # a correction can reverse the base
             self.t_cmd_max *= 2.0
 
     def torque_to_action(self, t_cmd) -> np.ndarray:
@@ -411,7 +436,8 @@ class EVSRMEnv(gym.Env):
         """Change reward weights (keys of :data:`REWARD_TERMS`; the others keep theirs) from the
         next step on, e.g. a Lagrange multiplier on ``i_rms`` during training. In a batch the
         vehicles share the first env's constants, so set it on every env (``env_method``)."""
-        self.weights = _check_weights({**self.weights, **weights})
+        checked = _check_weights(weights)  # all the terms, the missing ones 0: keep those
+        self.weights = {**self.weights, **{k: checked[k] for k in weights}}
         self._pack_weights(self._k)
 
     def _pack_weights(self, k: np.ndarray) -> None:
@@ -484,19 +510,17 @@ class EVSRMEnv(gym.Env):
             raise ValueError(f"physical_to_action: the shapes {[a.shape for a in arrays]} of "
                              f"{list(named)} do not broadcast") from None
         lo, hi = self.theta_on_range
-        a = [2 * (values[0] - lo) / (hi - lo) - 1]
+        cols = [2 * (values[0] - lo) / (hi - lo) - 1]
         if theta_off_deg is not None:
             off_lo, off_hi = self.theta_off_range
-            a.append(2 * (values[2] - off_lo) / (off_hi - off_lo) - 1)
-        a.append(values[1] / self.i_max if self.braking else 2 * values[1] / self.i_max - 1)
-        return np.clip(np.stack(a, axis=-1), -1, 1).astype(np.float32)
+            cols.append(2 * (values[2] - off_lo) / (off_hi - off_lo) - 1)
+        cols.append(values[1] / self.i_max if self.braking else 2 * values[1] / self.i_max - 1)
+        return np.clip(np.stack(cols, axis=-1), -1, 1).astype(np.float32)
 
     def _check_action(self, action) -> np.ndarray:
         """The action as a float64 array, checked for shape and finiteness (the control step
-        clips it to [−1, 1])."""
-        a = np.asarray(action, dtype=float)
-        if a.shape != (self.n_act,):
-            raise ValueError(f"action must have shape ({self.n_act},), got {a.shape}")
+        clips it to [−1, 1]); bool, complex and non-numbers raise ``TypeError``."""
+        a = V.numbers_array("action", action, shape=(self.n_act,), finite=False)
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return a
@@ -506,7 +530,8 @@ class EVSRMEnv(gym.Env):
         super().reset(seed=seed)
         rng = self.np_random
         if self.random:
-            self.scenario = random_scenario(rng, self.episode_s, randomize=self.randomize)
+            self.scenario = random_scenario(rng, self.episode_s, randomize=self.randomize,
+                                            drive=self.random_drive)
             self._set_limits()
             veh = self.base_params.vehicle
             if "mass" in self.randomize or "wind" in self.randomize:
@@ -523,12 +548,18 @@ class EVSRMEnv(gym.Env):
         self._ep[L.E_MAX_STEPS], self._ep[L.E_V_FAULT] = self.max_steps, self.v_fault
         self._steps = 0
         self._stepped = False
+        self._ended = False
         self._history, self._trace = [], None
+        if self._dashboard is not None:
+            self._dashboard.restart(self.scenario.duration)
         return self._observation(), self._info(None, self._schedule[0].tolist()[4:7])
 
     def step(self, action):
         if self._steps < 0:
             raise RuntimeError("call reset() before step()")
+        if self._ended:  # the schedule has no rows past the end, and a fault is final
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
+                               "before step()")
         a = self._check_action(action)
         applied = self._schedule[self._steps].tolist()[4:7]  # in force during this step
         plant = self.plant
@@ -557,6 +588,7 @@ class EVSRMEnv(gym.Env):
             if self.render_mode == "human":
                 self.render()
         truncated = self._steps >= self.max_steps and fault is None
+        self._ended = truncated or fault is not None
         return self._obs.copy(), float(reward), fault is not None, bool(truncated), info
 
     @property
@@ -598,50 +630,27 @@ class EVSRMEnv(gym.Env):
     # --- rendering ---------------------------------------------------------------------------
     def render(self):
         """The dashboard: speed against reference, the phase currents of the last control period,
-        the turn-on angle and current reference, the torque. ``rgb_array`` returns it as an
-        (H, W, 3) uint8 array; ``human`` shows it in a window. matplotlib is imported here only.
+        the turn-on angle and current reference, the mean torque. ``rgb_array`` returns it as a
+        (400, 640, 3) uint8 array; ``human`` shows it in a window. The figure is built by the
+        first call and updated by the next ones (:mod:`ev_srm_env.dashboard`); matplotlib is
+        imported here only, and without it (a core install) this raises Gymnasium's
+        ``DependencyNotInstalled``.
         """
         if self.render_mode is None:
             return None
-        import matplotlib
-
-        if self.render_mode == "rgb_array":
-            matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        if self._figure is None:
-            self._figure = plt.figure(figsize=(8, 5), dpi=80)
-        fig = self._figure
-        fig.clf()
-        ax = fig.subplots(2, 2)
-        hist = (np.array(self._history) if self._history
-                else np.zeros((0, len(HISTORY_FIELDS))))
-        col = {name: hist[:, n] for n, name in enumerate(HISTORY_FIELDS)}
-        t = col["time"]
-        ax[0, 0].plot(t, col["v_ref"], "k--", lw=1, label="reference")
-        ax[0, 0].plot(t, col["v"], label="vehicle")
-        ax[0, 0].set(title="speed (m/s)", xlim=(0, self.scenario.duration))
-        ax[0, 0].legend(fontsize=7, loc="upper right")
-        if self._trace is not None and len(self._trace):
-            q = self.plant.phases
-            tr_ms = (self._trace[:, 0] - self._trace[0, 0]) * 1e3
-            for k in range(q):
-                ax[0, 1].plot(tr_ms, self._trace[:, 5 + k], lw=1, label=f"phase {k + 1}")
-            ax[0, 1].legend(fontsize=6, loc="upper right")
-        ax[0, 1].set(title="phase currents, last period (A)", xlabel="ms")
-        ax[1, 0].plot(t, col["theta_on_deg"], label="θ_on (deg)")
-        ax[1, 0].plot(t, col["i_ref"], label="i_ref (A)")
-        ax[1, 0].set(title="actions", xlabel="time (s)", xlim=(0, self.scenario.duration))
-        ax[1, 0].legend(fontsize=7, loc="upper right")
-        ax[1, 1].plot(t, col["t_e_mean"])
-        ax[1, 1].set(title="mean torque (N·m)", xlabel="time (s)",
-                     xlim=(0, self.scenario.duration))
-        fig.tight_layout()
-        fig.canvas.draw()
-        if self.render_mode == "human":
-            plt.pause(0.001)
-            return None
-        return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+        if self._dashboard is None:
+            try:
+                from .dashboard import Dashboard
+            except ModuleNotFoundError as err:
+                if not (err.name or "").startswith("matplotlib"):
+                    raise
+                raise gym.error.DependencyNotInstalled(
+                    f'render_mode={self.render_mode!r} needs matplotlib: '
+                    f'pip install "ev-srm-env[plot]"') from err
+            self._dashboard = Dashboard(HISTORY_FIELDS, self.plant.phases, self.control_dt,
+                                        self.scenario.duration, self.render_mode)
+        self._dashboard.update(self._history, self._trace)
+        return self._dashboard.draw()
 
     def export_csv(self, path: str | os.PathLike) -> int:
         """Write this episode's trajectory, one row per step with the columns of
@@ -652,8 +661,6 @@ class EVSRMEnv(gym.Env):
         return len(rows)
 
     def close(self):
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
-            self._figure = None
+        if self._dashboard is not None:
+            self._dashboard.close()
+            self._dashboard = None

@@ -378,7 +378,7 @@ def load_flux_samples(path: str | os.PathLike) -> FluxSamples:
                                np.array(data["current"], dtype=float),
                                np.array(data["psi"], dtype=float), torque)
     if path.endswith(".csv"):
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:  # -sig: a byte-order mark is dropped
             header = [h.strip() for h in fh.readline().split(",")]
         required = ["theta_deg", "current", "psi"]
         if header[:3] != required or header[3:] not in ([], ["torque"]):
@@ -390,11 +390,21 @@ def load_flux_samples(path: str | os.PathLike) -> FluxSamples:
             raise ValueError(f"{path}: unreadable numbers: {exc}") from None
         if table.shape[1] != len(header):
             raise ValueError(f"{path}: rows have {table.shape[1]} columns, header {len(header)}")
-        theta_deg = np.unique(table[:, 0])
+        theta_deg = np.unique(table[:, 0])  # sorted: the axes come out increasing
         current = np.unique(table[:, 1])
-        if table.shape[0] != theta_deg.size * current.size:
-            raise ValueError(f"{path}: the points do not form a full grid: {table.shape[0]} rows "
-                             f"for {theta_deg.size} angles × {current.size} currents")
+        points, counts = np.unique(table[:, :2], axis=0, return_counts=True)
+        if counts.max(initial=1) > 1 or points.shape[0] != theta_deg.size * current.size:
+            # a repeat can fill a gap and keep the row count: name both
+            have = set(map(tuple, points.tolist()))
+            gaps = [(t, i) for t in theta_deg.tolist() for i in current.tolist()
+                    if (t, i) not in have]
+
+            def show(pts):
+                return ", ".join(f"(theta_deg={t:g}, current={i:g})" for t, i in pts[:5]) or "none"
+
+            raise ValueError(f"{path}: the points do not form a full grid of {theta_deg.size} "
+                             f"angles × {current.size} currents: repeated "
+                             f"{show(points[counts > 1].tolist())}; missing {show(gaps)}")
         order = np.lexsort((table[:, 1], table[:, 0]))
         grid = table[order]
         if not (np.array_equal(grid[:, 0].reshape(theta_deg.size, -1)[:, 0], theta_deg)

@@ -34,7 +34,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+from ._validate import number
 
 
 def _require(ok: bool, name: str, rule: str, value: float) -> None:
@@ -43,12 +45,10 @@ def _require(ok: bool, name: str, rule: str, value: float) -> None:
 
 
 def _check_finite(obj: NamedTuple) -> None:
+    """Every field a finite real number (NumPy scalars too; not a bool, complex or string)."""
     cls = type(obj).__name__
     for field, value in zip(obj._fields, obj, strict=True):
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise ValueError(f"{cls}.{field} must be a real number, got {value!r}")
-        if not math.isfinite(value):
-            raise ValueError(f"{cls}.{field} must be finite, got {value!r}")
+        number(f"{cls}.{field}", value)
 
 
 def _is_integral(x: float) -> bool:
@@ -283,6 +283,7 @@ class PlantParams(NamedTuple):
 
     def check(self) -> PlantParams:
         """Check every field and the numerical resolution of the hysteresis band."""
+        cls: Any  # mypy joins the five classes into one without check(); each has its own
         for sub, cls in zip(self, (MotorParams, ConverterParams, DrivetrainParams, VehicleParams,
                                    SimParams), strict=True):
             if not isinstance(sub, cls):

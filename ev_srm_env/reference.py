@@ -30,6 +30,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import _validate as V
+from ._validate import MAX_DURATION_S, MAX_SPEED, ArgumentTypeError
+
 DEG = math.pi / 180
 
 
@@ -87,17 +90,17 @@ class Scenario(NamedTuple):
         return float(self.speed_v.max())
 
 
-def _arr(values) -> np.ndarray:
-    return np.asarray(values, dtype=float)
-
-
 def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0),),
                   offset=((0.0, 0.0),), grade=((0.0, 0.0),)) -> Scenario:
     """A validated :class:`Scenario`. ``load``, ``offset`` and ``grade`` are sequences of
-    (from time s, value) pairs in N, rad and rad. Raises ``ValueError`` naming what is wrong."""
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ValueError(f"scenario duration must be > 0 s, got {duration!r}")
-    st, sv = _arr(speed_t), _arr(speed_v)
+    (from time s, value) pairs in N, rad and rad. The duration is at most
+    :data:`~ev_srm_env._validate.MAX_DURATION_S` (3600 s), the speeds at most
+    :data:`~ev_srm_env._validate.MAX_SPEED` (100 m/s). Raises ``ValueError`` (``TypeError`` for
+    a wrong type) naming what is wrong."""
+    duration = V.number("scenario duration", duration, lo=0.0, lo_open=True, hi=MAX_DURATION_S,
+                        unit="s")
+    st = V.numbers_array("speed time", speed_t, finite=False)
+    sv = V.numbers_array("speed", speed_v, finite=False)
     if st.ndim != 1 or st.shape != sv.shape or st.size < 2:
         raise ValueError(f"speed time and speed must be 1-D of one length ≥ 2, got shapes "
                          f"{st.shape} and {sv.shape}")
@@ -107,10 +110,12 @@ def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0)
         raise ValueError("speed profile times must start at 0 s and never decrease")
     if np.any(sv < 0):
         raise ValueError(f"reference speed must be ≥ 0 m/s (forward driving), min {sv.min()}")
+    if np.any(sv > MAX_SPEED):
+        raise ValueError(f"reference speed must be ≤ {MAX_SPEED} m/s, max {sv.max()}")
     pieces = []
     for label, pairs, minimum in (("load", load, 0.0), ("offset", offset, None),
                                   ("grade", grade, None)):
-        table = _arr(pairs)
+        table = V.numbers_array(label, pairs, finite=False)
         if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 1:
             raise ValueError(f"{label} must be a sequence of (time, value) pairs")
         times, values = table[:, 0], table[:, 1]
@@ -122,6 +127,26 @@ def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0)
             raise ValueError("grade values must be within (−π/2, π/2) rad")
         pieces += [times, values]
     return Scenario(name, float(duration), st, sv, *pieces)
+
+
+def check_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` checked as :func:`make_scenario` checks a new one (for a :class:`Scenario`
+    built by hand); raises ``ValueError`` naming what is wrong."""
+    if not isinstance(scenario, Scenario):
+        raise ArgumentTypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    s = scenario
+    pairs = [V.numbers_array(f"scenario {name}", values, ndim=1, finite=False)
+             for name, values in (("load_t", s.load_t), ("load_f", s.load_f),
+                                  ("offset_t", s.offset_t), ("offset", s.offset),
+                                  ("grade_t", s.grade_t), ("grade", s.grade))]
+    for k in range(0, 6, 2):
+        if pairs[k].shape != pairs[k + 1].shape:
+            raise ValueError(f"scenario disturbance times and values differ in length: "
+                             f"{pairs[k].shape} and {pairs[k + 1].shape}")
+    checked = make_scenario(s.name, s.duration, s.speed_t, s.speed_v,
+                            load=np.column_stack(pairs[0:2]), offset=np.column_stack(pairs[2:4]),
+                            grade=np.column_stack(pairs[4:6]))
+    return checked if isinstance(s.name, str) else checked._replace(name=str(s.name))
 
 
 def paper_cycle() -> Scenario:
@@ -152,25 +177,43 @@ def paper_braking(cruise: float = 0.38) -> Scenario:
 def from_arrays(time, speed, name: str = "custom") -> Scenario:
     """A user's speed profile: times (s) from 0, non-decreasing, and speeds (m/s) ≥ 0; piecewise
     linear, with no disturbances. The duration is the last time."""
-    t = _arr(time)
-    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+    t = V.numbers_array("time", time, ndim=1)
+    if t.size < 2:
         raise ValueError("time must be a 1-D array of at least 2 finite values")
     return make_scenario(name, float(t[-1]), t, speed)
 
 
 def from_csv(path: str | os.PathLike) -> Scenario:
-    """A user's speed profile from a CSV file with the header ``time_s,speed_mps``."""
+    """A user's speed profile from a CSV file (UTF-8, a byte-order mark allowed) with the header
+    ``time_s,speed_mps``, then one ``time,speed`` row per breakpoint (blank lines skipped).
+    Raises ``ValueError`` naming the file and the line of a bad row."""
     path = os.fspath(path)
-    with open(path, encoding="utf-8") as fh:
-        header = [h.strip() for h in fh.readline().split(",")]
+    with open(path, encoding="utf-8-sig") as fh:  # -sig: a leading byte-order mark is dropped
+        lines = fh.read().splitlines()
+    header = [h.strip() for h in lines[0].split(",")] if lines else []
     if header != ["time_s", "speed_mps"]:
         raise ValueError(f"{path}: header must be 'time_s,speed_mps', got {','.join(header)!r}")
-    try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as exc:
-        raise ValueError(f"{path}: unreadable numbers: {exc}") from None
-    if data.shape[1] != 2:
-        raise ValueError(f"{path}: rows must have 2 columns, got {data.shape[1]}")
+    rows: list[tuple[float, float]] = []
+    for n, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        try:
+            if len(cells) != 2:
+                raise ValueError
+            t, v = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise ValueError(f"{path}: line {n} must be two numbers 'time_s,speed_mps', got "
+                             f"{line!r}") from None
+        if not (math.isfinite(t) and math.isfinite(v) and 0.0 <= v <= MAX_SPEED
+                and 0.0 <= t <= MAX_DURATION_S and (not rows or t >= rows[-1][0])):
+            raise ValueError(f"{path}: line {n}: times must be finite, from 0 to "
+                             f"{MAX_DURATION_S} s (the duration's bound) and never decrease, "
+                             f"speeds in [0, {MAX_SPEED}] m/s; got {line!r}")
+        rows.append((t, v))
+    if len(rows) < 2:
+        raise ValueError(f"{path}: needs at least 2 rows after the header, got {len(rows)}")
+    data = np.array(rows)
     return from_arrays(data[:, 0], data[:, 1], name=os.path.splitext(os.path.basename(path))[0])
 
 
@@ -324,8 +367,33 @@ def wltc3b(v_top: float = 0.6, speed_scale: float | None = None,
 RANDOMIZE = ("grade", "load", "wind", "mass", "shift")
 
 
+DRIVE_A_MAX = 1.5
+"""m/s²: the largest acceleration of :func:`random_scenario`'s drive segments. Assumed: above
+the validation cycles' peaks (ECE-15 1.04 m/s², EUDC 0.83 m/s²), so that training covers
+brisker drives than it is selected on."""
+
+
+def _drive_segment(rng: np.random.Generator, t: float, length: float, v: float, v_top: float,
+                   times: list[float], speeds: list[float]) -> float:
+    """Append the breakpoints (s, m/s) of one drive segment of ``length`` s starting at time
+    ``t`` and speed ``v`` to ``times`` and ``speeds``; returns the speed at its end."""
+    end = t + length
+    a = 0.0
+    while t < end - 1e-9:
+        dt = min(float(rng.uniform(0.02, 0.1)), end - t)
+        a = min(max(a + float(rng.normal(0.0, 0.3)), -DRIVE_A_MAX), DRIVE_A_MAX)
+        v_new = min(max(v + a * dt, 0.0), v_top)
+        if v_new in (0.0, v_top):
+            a = 0.0
+        t, v = t + dt, v_new
+        times.append(t)
+        speeds.append(v)
+    return v
+
+
 def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: float = 0.6,
-                    a_max: float = 1.0, randomize: tuple[str, ...] = ()) -> Scenario:
+                    a_max: float = 1.0, randomize: tuple[str, ...] = (),
+                    drive: float = 0.0) -> Scenario:
     """A random driving profile of ``duration`` s drawn from ``rng`` (the env's ``np_random``).
 
     Stopped for 0.2–1 s, then segments of 0.5–3 s, each one of the following:
@@ -334,6 +402,13 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
     - a cruise at the current speed;
     - a stop (20 % of segments).
     New speeds are uniform in [0.05, ``v_top``] m/s.
+
+    With ``drive`` > 0 that share of the segments is instead a regulation-like drive, as the
+    regulation cycles are once scaled (kinematically, which keeps their accelerations): a
+    piecewise-linear speed with breakpoints every 20–100 ms whose acceleration walks randomly
+    (steps of σ = 0.3 m/s² per breakpoint, held within ±:data:`DRIVE_A_MAX` m/s² and the speed
+    within [0, ``v_top``]). ``drive`` = 0 (the default) draws exactly the profiles it always
+    has: the segment kinds are drawn as before, and the drives' draws come only when asked.
 
     ``randomize`` may name ``grade`` (piecewise constant, |φ| ≤ 0.03 rad, changing every 2–6 s),
     ``load`` (extra-load events of 10–60 N lasting 0.5–3 s) and ``shift`` (angle-shift events
@@ -344,15 +419,21 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
     unknown = set(randomize) - set(RANDOMIZE)
     if unknown:
         raise ValueError(f"unknown randomize switches {sorted(unknown)}; use {RANDOMIZE}")
-    if not (math.isfinite(duration) and duration >= 1.0 and 0 < v_top and 0 < a_max):
-        raise ValueError(f"random_scenario needs duration ≥ 1 s and positive v_top, a_max; got "
-                         f"{duration!r}, {v_top!r}, {a_max!r}")
+    drive = V.number("random_scenario: drive", drive, lo=0.0, hi=1.0)
+    duration = V.number("random_scenario: duration", duration, lo=1.0, hi=MAX_DURATION_S,
+                        unit="s")
+    v_top = V.number("random_scenario: v_top", v_top, lo=0.0, lo_open=True, hi=MAX_SPEED)
+    a_max = V.number("random_scenario: a_max", a_max, lo=0.0, lo_open=True)
     t = float(rng.uniform(0.2, 1.0))
     times, speeds = [0.0, t], [0.0, 0.0]
     v = 0.0
     while t < duration:
         seg = min(float(rng.uniform(0.5, 3.0)), duration - t)
         kind = int(rng.choice(4, p=[0.3, 0.3, 0.2, 0.2]))  # step, ramp, cruise, stop
+        if drive > 0.0 and float(rng.uniform()) < drive:  # a regulation-like drive instead
+            v = _drive_segment(rng, t, seg, v, v_top, times, speeds)
+            t += seg
+            continue
         if kind in (0, 3):  # a step (to zero for a stop): two breakpoints at one time
             v = 0.0 if kind == 3 else float(rng.uniform(0.05, v_top))
             times.append(t)

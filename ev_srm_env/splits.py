@@ -43,7 +43,8 @@ class Split:
     def jobs(self) -> list[tuple[str, tuple[int, ...], dict]]:
         """``(scenario, seeds, env_kwargs)`` per scenario, the random profiles last, as
         :func:`agents.evaluate.evaluate` takes them."""
-        jobs = [(s, self.scenario_seeds, {}) for s in self.scenarios]
+        jobs: list[tuple[str, tuple[int, ...], dict]] = [
+            (s, self.scenario_seeds, {}) for s in self.scenarios]
         if self.random_seeds:
             jobs.append(("random", self.random_seeds, {"randomize": self.randomize}))
         return jobs

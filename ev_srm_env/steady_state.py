@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._validate import ArgumentTypeError
 from .kernels import layout as L
 from .kernels.sweep import sweep_steady_state
+from .magnetics import static_torque
+from .params import ConverterParams, MotorParams
 from .plant import Plant
 
 DEG = math.pi / 180
@@ -163,9 +166,9 @@ def select_turn_on(res: SweepResult, torque_cmd) -> TurnOnTable:
                 if best is None or rms < best[3]:
                     best = (res.theta_on_deg[a], current, target, rms)
             if best is None:  # out of reach: the largest torque at this speed
-                a, j = np.unravel_index(np.argmax(res.torque[s]), res.torque[s].shape)
-                best = (res.theta_on_deg[a], res.i_ref[j], res.torque[s, a, j],
-                        res.i_rms[s, a, j])
+                a_top, j_top = np.unravel_index(np.argmax(res.torque[s]), res.torque[s].shape)
+                best = (res.theta_on_deg[a_top], res.i_ref[j_top], res.torque[s, a_top, j_top],
+                        res.i_rms[s, a_top, j_top])
             on[s, k], iref[s, k], torque[s, k], irms[s, k] = best
     if cmd[0] == 0.0:  # zero torque needs no current at any angle: keep θ_on continuous
         on[:, 0] = on[:, 1]
@@ -199,11 +202,85 @@ def control_fingerprint(plant: Plant) -> np.ndarray:
                      float(np.sum(plant.tables.torque))], dtype=float)
 
 
-def check_control_tables(plant: Plant, tables: ControlTables) -> None:
-    """Refuses ``tables`` built for another motor, converter, dt or magnetic tables than
-    ``plant``'s (they would command the wrong currents), naming the remedy."""
+TORQUE_MARGIN = 3.0
+"""A table torque may reach this many times the analytic model's peak static torque at the
+current limit plus the band (measured magnetics differ from the model, not by ×1000)."""
+CURRENT_MARGIN = 1.5
+"""RMS and peak currents may reach this many times the current limit plus the band."""
+
+
+def check_table_values(tables: ControlTables, origin: str = "control tables") -> ControlTables:
+    """Return ``tables`` unchanged, or raise ``ValueError`` naming the part and field
+    (``lut.i_ref``, ``proposed.torque``, …) whose values are implausible for the motor and
+    converter of its fingerprint: axes 1-D, finite and strictly increasing (speeds > 0 rpm,
+    currents in (0, i_max] A, angles within ± one period), arrays of the axes' shape and finite,
+    current references in [0, i_max], RMS and peak currents in [0, 1.5·(i_max + band)], the
+    look-up table's torques ≥ 0 and every |torque| ≤ 3 × the model's peak static torque."""
     if not isinstance(tables, ControlTables):
-        raise ValueError(f"control tables must be a ControlTables, got {type(tables)!r}")
+        raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
+                                f"{type(tables).__name__}")
+    n_m, n_c = len(MotorParams._fields), len(ConverterParams._fields)
+    fp = np.asarray(tables.fingerprint)
+    if fp.dtype.kind != "f" or fp.shape != (n_m + n_c + 3,) or not np.isfinite(fp).all():
+        raise ValueError(f"{origin}: fingerprint must be {n_m + n_c + 3} finite floats, got "
+                         f"shape {fp.shape}")
+    motor = MotorParams(*fp[:n_m].tolist())
+    conv = ConverterParams(*fp[n_m:n_m + n_c].tolist())
+    period = math.degrees(motor.period)
+    i_top = conv.i_max + conv.band
+    theta = np.linspace(0.0, motor.period, 721)
+    t_top = TORQUE_MARGIN * float(np.max(np.abs(static_torque(theta, i_top, motor))))
+
+    def axis(name, a, lo, hi, size=1):
+        a = np.asarray(a)
+        ok = (a.dtype.kind in "iuf" and a.ndim == 1 and a.size >= size and np.isfinite(a).all()
+              and np.all(np.diff(a) > 0) and a.min() >= lo and a.max() <= hi)
+        if not ok:
+            raise ValueError(f"{origin}: {name} must be a 1-D axis of ≥ {size} finite, strictly "
+                             f"increasing values in [{lo:.6g}, {hi:.6g}], got "
+                             f"{np.array2string(a, threshold=8)}")
+        return a.size
+
+    def values(name, a, shape, lo, hi):
+        a = np.asarray(a)
+        if a.shape != shape:
+            raise ValueError(f"{origin}: {name} must have the axes' shape {shape}, got {a.shape}")
+        if a.dtype.kind not in "iuf" or not np.isfinite(a).all():
+            raise ValueError(f"{origin}: {name} must be finite numbers")
+        if a.size and (a.min() < lo or a.max() > hi):
+            raise ValueError(f"{origin}: {name} must lie in [{lo:.6g}, {hi:.6g}] for this motor "
+                             f"and converter, got {a.min():.6g} … {a.max():.6g}")
+
+    for part in ("fixed", "fixed_brake", "proposed", "proposed_brake"):
+        res = getattr(tables, part)
+        if not isinstance(res, SweepResult):
+            raise ArgumentTypeError(f"{origin}: {part} must be a SweepResult")
+        shape: tuple = (axis(f"{part}.speed_rpm", res.speed_rpm, 1e-9, 1e6),
+                 axis(f"{part}.theta_on_deg", res.theta_on_deg, -period, period),
+                 axis(f"{part}.i_ref", res.i_ref, 1e-9, conv.i_max + 1e-9))
+        if not (isinstance(res.theta_off_deg, (int, float)) and math.isfinite(res.theta_off_deg)):
+            raise ValueError(f"{origin}: {part}.theta_off_deg must be a finite angle (deg)")
+        values(f"{part}.torque", res.torque, shape, -t_top, t_top)
+        values(f"{part}.ripple", res.ripple, shape, 0.0, 2 * t_top)
+        values(f"{part}.i_rms", res.i_rms, shape, 0.0, CURRENT_MARGIN * i_top)
+        values(f"{part}.i_peak", res.i_peak, shape, 0.0, CURRENT_MARGIN * i_top)
+    lut = tables.lut
+    if not isinstance(lut, TurnOnTable):
+        raise ArgumentTypeError(f"{origin}: lut must be a TurnOnTable")
+    shape = (axis("lut.speed_rpm", lut.speed_rpm, 1e-9, 1e6, size=2),
+             axis("lut.torque_cmd", lut.torque_cmd, 0.0, t_top, size=2))
+    values("lut.theta_on_deg", lut.theta_on_deg, shape, -period, period)
+    values("lut.i_ref", lut.i_ref, shape, 0.0, conv.i_max + 1e-9)
+    values("lut.torque", lut.torque, shape, 0.0, t_top)
+    values("lut.i_rms", lut.i_rms, shape, 0.0, CURRENT_MARGIN * i_top)
+    return tables
+
+
+def check_control_tables(plant: Plant, tables: ControlTables) -> None:
+    """Refuses ``tables`` whose values are implausible (:func:`check_table_values`) or that
+    were built for another motor, converter, dt or magnetic tables than ``plant``'s (they would
+    command the wrong currents), naming the field or the remedy."""
+    check_table_values(tables)
     if not np.allclose(control_fingerprint(plant), tables.fingerprint, rtol=1e-9, atol=0):
         raise ValueError("the control tables were built for another motor, converter, dt or "
                          "magnetic tables than this env's plant: build them for it with "
@@ -241,7 +318,7 @@ def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RP
 def save_control_tables(path, tables: ControlTables, command: str = "") -> None:
     """Write ``tables`` to an NPZ file (no pickle): ``<part>.<field>`` arrays, with the command
     that built them."""
-    data = {"fingerprint": tables.fingerprint, "command": np.array(command)}
+    data: dict[str, Any] = {"fingerprint": tables.fingerprint, "command": np.array(command)}
     for part in ("fixed", "fixed_brake", "proposed", "proposed_brake", "lut"):
         for field, value in getattr(tables, part)._asdict().items():
             data[f"{part}.{field}"] = np.asarray(value)
@@ -254,7 +331,8 @@ DEFAULT_TABLES_PATH = Path(__file__).parent / "data" / "control_tables_paper_1hp
 
 def load_control_tables(path=None) -> ControlTables:
     """Read tables written by :func:`save_control_tables` (default: the shipped ones of the
-    preset ``paper_1hp_8_6``). Raises ``ValueError`` naming a missing array."""
+    preset ``paper_1hp_8_6``). Raises ``ValueError`` naming a missing array, or the field of
+    implausible values (:func:`check_table_values`), at load rather than at the first use."""
     path = DEFAULT_TABLES_PATH if path is None else Path(path)
     with np.load(path, allow_pickle=False) as z:
         def part(cls, name):
@@ -266,9 +344,10 @@ def load_control_tables(path=None) -> ControlTables:
                 values["theta_off_deg"] = float(values["theta_off_deg"])
             return cls(**values)
 
-        return ControlTables(part(SweepResult, "fixed"), part(SweepResult, "fixed_brake"),
-                             part(SweepResult, "proposed"), part(SweepResult, "proposed_brake"),
-                             part(TurnOnTable, "lut"), z["fingerprint"])
+        tables = ControlTables(part(SweepResult, "fixed"), part(SweepResult, "fixed_brake"),
+                               part(SweepResult, "proposed"), part(SweepResult, "proposed_brake"),
+                               part(TurnOnTable, "lut"), z["fingerprint"])
+    return check_table_values(tables, str(path))
 
 
 def braking_table(res: SweepResult, torque_cmd) -> TurnOnTable:

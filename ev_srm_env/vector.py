@@ -12,6 +12,10 @@ seeded s, s + 1, … (the tests assert it to the bit).
 num_envs=N, vectorization_mode="vector_entry_point")``), with next-step autoreset like
 ``SyncVectorEnv``. :class:`agents.vec_env.EVSRMVecEnv` is the SB3 ``VecEnv`` over the same batch.
 The batch does not render and keeps no per-step history: use a single env for that.
+A ``copy.deepcopy`` or a pickle round trip of either (or of the batch) continues exactly as the
+original, autoresets included (:meth:`EVSRMBatch.__setstate__`). Stepping a vehicle past its
+episode's end, or one never reset, through :meth:`EVSRMBatch.step` raises ``RuntimeError``
+before the compiled call (the wrappers autoreset, so they never do).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from . import _validate as V
 from .env import DEG, FAULTS, EVSRMEnv
 from .kernels import layout as L
 from .kernels.control import control_steps, control_steps_parallel
@@ -41,12 +46,9 @@ class EVSRMBatch:
     """
 
     def __init__(self, num_envs: int, parallel: bool = False, **env_kwargs):
-        if not isinstance(parallel, bool):
-            raise ValueError(f"parallel must be True or False, got {parallel!r}")
-        self._kernel = control_steps_parallel if parallel else control_steps
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.parallel = V.flag("parallel", parallel)
+        self._kernel = control_steps_parallel if self.parallel else control_steps
+        num_envs = int(V.number("num_envs", num_envs, lo=1, integer=True))
         if env_kwargs.get("render_mode") is not None:
             raise ValueError("the batched env does not render; use a single EVSRMEnv")
         env_kwargs.pop("render_mode", None)
@@ -77,6 +79,20 @@ class EVSRMBatch:
         self.faults = np.zeros(n, dtype=np.int64)
         self.finite = np.ones(n, dtype=bool)
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_kernel"]  # a compiled dispatcher: chosen again from ``parallel``
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """A deep copy or an unpickled batch: its plants' state and parameters come back as
+        separate arrays, so make them rows of the batch's arrays again (else an autoreset would
+        reset a vehicle's own copy while the batch steps on from its terminal state)."""
+        self.__dict__.update(state)
+        self._kernel = control_steps_parallel if self.parallel else control_steps
+        for k, env in enumerate(self.envs):
+            env.plant.state, env.plant.p = self.x[k], self.p[k]
+
     def reset_one(self, k: int, seed: int | None = None, options: dict | None = None):
         """Reset vehicle ``k`` through its own env (same draws as a single env); returns the
         env's ``(obs, info)``."""
@@ -94,11 +110,10 @@ class EVSRMBatch:
         self.obs[k] = obs
         return obs, info
 
-    def step(self, actions, active: np.ndarray):
-        """Step the vehicles with ``active``; returns ``obs`` (a fresh float32 array),
-        ``reward``, ``terminated``, ``truncated`` and the ``info`` dict of arrays (rows of
-        inactive vehicles hold their last values)."""
-        a = np.ascontiguousarray(actions, dtype=float)
+    def check_actions(self, actions, active: np.ndarray) -> np.ndarray:
+        """``actions`` as a C-contiguous float64 array of shape (num_envs, n_act), those of the
+        ``active`` vehicles finite; bool, complex and non-numbers raise ``TypeError``."""
+        a = np.ascontiguousarray(V.numbers_array("actions", actions, finite=False))
         if a.shape != (self.num_envs, self.n_act):
             raise ValueError(f"actions must have shape ({self.num_envs}, {self.n_act}), got "
                              f"{a.shape}")
@@ -106,6 +121,25 @@ class EVSRMBatch:
         if bad.any():
             raise ValueError(f"actions must be finite; sub-envs {np.nonzero(bad)[0].tolist()} "
                              f"got {a[bad].tolist()}")
+        return a
+
+    def step(self, actions, active: np.ndarray):
+        """Step the vehicles with ``active``; returns ``obs`` (a fresh float32 array),
+        ``reward``, ``terminated``, ``truncated`` and the ``info`` dict of arrays (rows of
+        inactive vehicles hold their last values)."""
+        active = np.asarray(active, dtype=bool)
+        a = self.check_actions(actions, active)
+        # the kernel reads schedule rows ep[E_STEP] and + 1 unchecked: refuse to step past the
+        # end (a never-reset vehicle has E_MAX_STEPS = 0). A faulted one may step on: the
+        # wrappers autoreset it.
+        past = active & (self.ep[:, L.E_STEP] >= self.ep[:, L.E_MAX_STEPS])
+        if past.any():
+            raise RuntimeError(f"sub-envs {np.nonzero(past)[0].tolist()} are at the end of their "
+                               f"episode (truncated) or were never reset: call reset_one() on "
+                               f"them before stepping them")
+        if self.ep[:, L.E_MAX_STEPS].max() >= self.sched.shape[1]:  # rows 0 … max_steps
+            raise RuntimeError("the batch's schedule is shorter than an episode: reset_one() "
+                               "every sub-env after changing its scenario")
         i_table, t_table, grid, dt, n_sub = self._tables
         self._kernel(self.x, self.c, self.p, i_table, t_table, grid, dt, n_sub, self.y,
                      self.sched, self.ep, self.prev, self.k, *self._servo, a, active, self.phys,
@@ -176,6 +210,7 @@ class EVSRMVectorEnv(VectorEnv):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         resetting = self._autoreset.copy()
+        self.batch.check_actions(actions, ~resetting)  # before the resets: a refusal changes none
         first_obs = {int(k): self.batch.reset_one(int(k))[0] for k in np.nonzero(resetting)[0]}
         obs, reward, terminated, truncated, info = self.batch.step(actions, ~resetting)
         for k, o in first_obs.items():

@@ -20,10 +20,10 @@
   ``parallel=True`` over numba's threads);
 * the share of SB3 PPO's and SAC's wall time spent in the env (time inside ``step`` and
   ``reset`` of the VecEnv over a short training run with the hyperparameters of
-  ``scripts/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
+  ``agents/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
 
 Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
-``results/benchmark.md``. Usage:
+``results/speed.md``. Usage:
 ``python scripts/benchmark.py [--repeats 5] [--quick] [--against REV]``.
 """
 
@@ -37,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -107,7 +108,8 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
                          env._prev, env._k, env._servo, env._axes, a, env._phys, env._obs)
         best[1] = min(best[1], (time.perf_counter() - t0) / steps)
         env.reset(seed=0)
-        env_module.control_step = lambda *args: (0.0, 0, 0, True)
+        # a stub in place of the compiled kernel (a numba Dispatcher to mypy)
+        env_module.control_step = lambda *args: (0.0, 0, 0, True)  # type: ignore[assignment]
         try:
             t0 = time.perf_counter()
             for _ in range(steps):
@@ -136,7 +138,7 @@ def paper_cycle_time(policy: str, repeats: int) -> tuple[float, float, float]:
     env = make_env(policy, "paper_cycle")
     pol = make_policy(policy, env)
     best_kernel = best_episode = math.inf
-    env_module.control_step = timed
+    env_module.control_step = timed  # type: ignore[assignment]  # the kernel, timed
     try:
         for _ in range(repeats):
             spent[0] = 0.0
@@ -213,15 +215,15 @@ def vec_rates(n: int, steps: int, repeats: int) -> dict[str, float]:
 def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
               ) -> tuple[float, float]:
     """Wall time (s) of a short SB3 training with the project's hyperparameters
-    (``scripts/hyperparams/<algo>.yml``: PPO on 8 envs, SAC on 1; SAC's learning starts after
+    (``agents/hyperparams/<algo>.yml``: PPO on 8 envs, SAC on 1; SAC's learning starts after
     200 steps instead of 5,000 so that the short run trains) and the share of it spent inside
     the env (``step`` and ``reset`` of the VecEnv under ``VecNormalize``)."""
     import gymnasium as gym
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper, VecNormalize
-    from train import algo_kwargs, load_hyperparams, normalize_kwargs
 
+    from agents.train import HYPERPARAMS, algo_kwargs, load_hyperparams, normalize_kwargs
     from agents.vec_env import EVSRMVecEnv
 
     class Timed(VecEnvWrapper):
@@ -240,7 +242,7 @@ def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
             return out
 
     torch.set_num_threads(1)
-    hp = load_hyperparams(ROOT / "scripts" / "hyperparams" / f"{algo}.yml")
+    hp = load_hyperparams(HYPERPARAMS / f"{algo}.yml")
     n = int(hp.get("n_envs", 1))
     base = (EVSRMVecEnv(n, parallel=parallel) if batched
             else DummyVecEnv([lambda: gym.make("EVSRM-v0")] * n))
@@ -248,7 +250,7 @@ def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
     norm = normalize_kwargs(hp)
     venv = (timed if norm is None
             else VecNormalize(timed, gamma=float(hp.get("gamma", 0.99)), **norm))
-    kwargs = algo_kwargs(hp, venv.action_space.shape[0])
+    kwargs = algo_kwargs(hp, cast(gym.spaces.Box, venv.action_space).shape[0])
     if "learning_starts" in kwargs:
         kwargs["learning_starts"] = 200
     model = getattr(sb3, algo.upper())(hp.get("policy", "MlpPolicy"), venv, seed=0,
@@ -329,7 +331,7 @@ def main() -> None:
                      f"{r['batched'] / r['dummy']:.2f}× | {r['batched, parallel']:.0f} | "
                      f"{r['batched, parallel'] / r['dummy']:.2f}× |")
     lines += ["", "Share of SB3's training wall time spent in the env (one torch thread, the "
-              "hyperparameters of `scripts/hyperparams/`: PPO on 8 envs, SAC on 1):", "",
+              "hyperparameters of `agents/hyperparams/`: PPO on 8 envs, SAC on 1):", "",
               "| algorithm | env | steps | wall (s) | in the env |",
               "|---|---|---|---|---|"]
     for algo, steps in (("ppo", 4096 if args.quick else 16384),
@@ -342,7 +344,7 @@ def main() -> None:
                         f"0.3 m/s, best of {args.repeats}; `python scripts/benchmark.py"
                         f"{' --quick' if args.quick else ''}`.", ""] + lines)
     print(report)
-    out = ROOT / "results" / "benchmark.md"
+    out = ROOT / "results" / "speed.md"
     out.parent.mkdir(exist_ok=True)
     out.write_text(report + "\n", encoding="utf-8")
 

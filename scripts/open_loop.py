@@ -62,6 +62,8 @@ def waveform(plant: Plant, theta_on_deg: float, theta_off_deg: float, speed: flo
     plant.step(theta_on_deg * DEG, theta_off_deg * DEG, I_REF, n_sub, hold_speed=True)
     _, tr = plant.step(theta_on_deg * DEG, theta_off_deg * DEG, I_REF, n_sub, hold_speed=True,
                        trace_every=max(n_sub // 4000, 1))
+    if tr is None:  # step returns a trace whenever trace_every > 0
+        raise RuntimeError("the plant returned no trace")
     angle = np.degrees(np.mod(tr[:, L.TR_THETA], m.period))
     order = np.argsort(angle)
     q = plant.phases

@@ -12,7 +12,6 @@ command that trained it.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import shutil
 import sys
@@ -20,15 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.evaluate import SHIPPED_AGENT
 from agents.residual import FILE_NAME, Residual
-
-ROOT = Path(__file__).resolve().parents[1]
+from agents.train import Args, command_line
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", type=Path, help="a run folder of scripts/train.py")
-    ap.add_argument("--out", type=Path, default=ROOT / "agents" / "trained" / "EVSRM-v1")
+    ap.add_argument("--out", type=Path, default=SHIPPED_AGENT.parent,
+                    help="the shipped agent's folder (in the package)")
     args = ap.parse_args(argv)
     saved = json.loads((args.run / "args.json").read_text())
     timing = json.loads((args.run / "final" / "timing.json").read_text())
@@ -37,11 +37,7 @@ def main(argv=None) -> int:
     if "command" in saved:
         command = saved["command"]
     else:  # runs made before train.py recorded its command
-        spec = importlib.util.spec_from_file_location("train", ROOT / "scripts" / "train.py")
-        train = importlib.util.module_from_spec(spec)
-        sys.modules["train"] = train
-        spec.loader.exec_module(train)
-        command = train.command_line(train.Args(**saved["args"]))
+        command = command_line(Args(**saved["args"]))
     args.out.mkdir(parents=True, exist_ok=True)
     shutil.copy(args.run / "best" / "best_model.zip", args.out / "model.zip")
     for name in ("vecnormalize.pkl", "env_kwargs.json"):

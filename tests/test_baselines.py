@@ -209,3 +209,24 @@ def test_preview_cuts_the_paper_cycle_error_at_no_more_copper_loss(shipped):
                                         seed=0))
     assert ahead["rmse"] == pytest.approx(0.72 * plain["rmse"], rel=0.05)
     assert ahead["e_cu"] == pytest.approx(0.96 * plain["e_cu"], rel=0.02)
+
+
+def test_tuned_settings_are_the_tuning_records_choice():
+    """agents.baselines.TUNED holds the settings results/baseline_tuning.md marks as chosen:
+    the least mean RMSE among the settings within the LUT's copper and faults."""
+    import csv
+    from pathlib import Path
+
+    from agents.baselines import TUNED
+
+    root = Path(__file__).resolve().parents[1] / "results"
+    with open(root / "baseline_tuning.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    lut_faults = min(int(r["faults"]) for r in rows if r["controller"] == "lut_preview"
+                     and float(r["preview"]) == 0.0 and float(r["omega_n"]) == 10.0)
+    for name, setting in TUNED.items():
+        mine = [r for r in rows if r["controller"] == name]
+        ok = [r for r in mine if float(r["copper_ratio"]) <= 1.0 and int(r["faults"]) <= lut_faults]
+        best = min(ok, key=lambda r: float(r["rmse_ratio"]))
+        assert {k: float(best[k]) for k in setting} == setting, name
+        assert len(mine) >= 9  # a grid, not one point

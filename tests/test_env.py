@@ -268,7 +268,8 @@ def test_step_before_reset_is_refused(params, tables):
 def test_scenario_events_reach_the_plant_exactly_at_their_step(params, tables):
     """paper_braking at 5 ms: the reference step at 1 s shows at step 200, the 60 N load acts
     from step 901 (4.5 s), the 20° and 30° shifts from steps 2001 and 2401."""
-    env = EVSRMEnv(scenario="paper_braking", params=params, tables=tables)
+    # open loop at 3 A the vehicle passes 2 × 0.38 m/s (a fault, which ends the episode)
+    env = EVSRMEnv(scenario="paper_braking", params=params, tables=tables, overspeed_factor=10.0)
     env.reset(seed=0)
     seen = {}
     for n in range(1, 2402):
@@ -332,6 +333,32 @@ def test_random_scenario_is_seeded_and_stays_within_the_vehicle_limits():
                    strict=True))
     events = np.degrees(shifted.offset[shifted.offset != 0])
     assert events.size and np.all((events >= 5) & (events <= 35)) and not np.any(a.offset)
+
+
+def test_random_drive_segments_are_regulation_like_and_off_by_default(params, tables):
+    plain = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load", "shift"))
+    same = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load", "shift"),
+                             drive=0.0)
+    assert all(np.array_equal(x, y) for x, y in zip(plain[2:], same[2:], strict=True))
+    for seed in range(20):
+        s = R.random_scenario(np.random.default_rng(seed), drive=1.0)
+        dt, dv = np.diff(s.speed_t), np.diff(s.speed_v)
+        assert s.duration == 20.0 and 0.0 <= s.speed_v.min() and s.v_max <= 0.6
+        assert np.all(dt[1:] > 0)  # no steps: a continuous speed, after the opening stop
+        assert np.all(np.abs(dv[1:] / dt[1:]) <= R.DRIVE_A_MAX + 1e-9)
+        assert np.median(dt[1:]) < 0.1  # breakpoints every 20–100 ms
+    t = np.arange(0.0, 20.0, 0.005)
+    a = np.abs(np.diff(np.interp(t, s.speed_t, s.speed_v))) / 0.005
+    assert 0.2 < a.mean() < 1.0  # like the scaled regulation cycles (ECE-15: 0.28 m/s²)
+    with pytest.raises(ValueError, match="drive"):
+        R.random_scenario(np.random.default_rng(0), drive=1.5)
+    env = EVSRMEnv(random_drive=0.5, params=params, tables=tables)
+    env.reset(seed=3)
+    assert np.all(np.diff(env.scenario.speed_t)[1:] >= 0)
+    with pytest.raises(ValueError, match="random_drive"):
+        EVSRMEnv(scenario="paper_cycle", random_drive=0.5, params=params, tables=tables)
+    with pytest.raises(ValueError, match="random_drive"):
+        EVSRMEnv(random_drive=-0.1, params=params, tables=tables)
 
 
 def test_random_env_draws_its_profile_and_vehicle_from_np_random(params, tables):

@@ -1,15 +1,9 @@
 """The benchmark's splits: written once, disjoint, and the ones the issue names."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from ev_srm_env.reference import RANDOMIZE, SCENARIOS
 from ev_srm_env.splits import TEST, TRAIN, TRAIN_SEED_LIMIT, VALIDATION, get_split
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_splits_are_the_documented_ones():
@@ -40,23 +34,19 @@ def test_unknown_split_names_are_refused():
         get_split("holdout")
 
 
-def _script(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def test_training_refuses_seeds_outside_the_training_split(capsys):
+    from agents import train
 
-
-def test_training_refuses_seeds_outside_the_training_split():
-    train = _script("train")
     assert train.parse_args(["--seed", "3"]).seed == 3
-    with pytest.raises(SystemExit, match="training split"):
+    with pytest.raises(SystemExit):
         train.parse_args(["--seed", str(TRAIN_SEED_LIMIT)])
+    assert "training split" in capsys.readouterr().err
 
 
 def test_the_benchmark_reports_the_test_split_by_default():
-    parser = _script("compare_agent").build_parser()
+    from agents.commands import compare
+
+    parser = compare.build_parser()
     assert parser.parse_args([]).split == "test"
     with pytest.raises(SystemExit):  # training profiles are no benchmark
         parser.parse_args(["--split", "train"])

@@ -309,14 +309,41 @@ def test_the_base_supervises_a_rollback_as_the_classical_controllers_do(params, 
 
 
 def test_the_feed_forward_p_controller_is_the_torque_interfaces_base(params, tables):
-    from agents.baselines import FFP_KP, FeedforwardPPolicy
+    from agents.baselines import FFP_KP, TUNED, FeedforwardPPolicy, ffp_gain
 
     gr_r = params.drivetrain.gear_ratio / params.vehicle.r_wheel
     j_eq = params.motor.j_m + params.vehicle.k_m * params.vehicle.mass / gr_r ** 2
-    assert FFP_KP == pytest.approx(2 * 25.0 * j_eq * gr_r, rel=1e-3)  # the 2-DOF's ω_n
+    omega_n = TUNED["lut_ffp"]["omega_n"]
+    assert FFP_KP == pytest.approx(2 * omega_n * j_eq * gr_r, rel=1e-3)
+    assert ffp_gain(25.0) == pytest.approx(2 * 25.0 * j_eq * gr_r, rel=1e-3)
+    assert FeedforwardPPolicy(omega_n=25.0).env_kwargs["torque_kp"] == ffp_gain(25.0)
+    with pytest.raises(ValueError, match="omega_n"):
+        ffp_gain(-1.0)
     env = EVSRMEnv(params=params, tables=tables, **FeedforwardPPolicy.env_kwargs)
+    with pytest.raises(ValueError, match="FeedforwardPPolicy needs an env"):
+        FeedforwardPPolicy(env, omega_n=25.0)  # its gain is the env's
     policy = FeedforwardPPolicy(env)
     action, _ = policy.predict(np.zeros((3, 15)))
     assert action.shape == (3, 1) and not action.any()
     with pytest.raises(ValueError, match="FeedforwardPPolicy needs"):
         FeedforwardPPolicy(EVSRMEnv(params=params, tables=tables, **TORQUE))
+
+
+def test_torque_correction_sets_the_corrections_range(params, tables):
+    base = {"action_mode": "torque", "braking": True, "torque_feedforward": True,
+            "torque_kp": 47.2, "theta_off_deg": 25.0}
+    wide = EVSRMEnv(params=params, tables=tables, **base)
+    fine = EVSRMEnv(params=params, tables=tables, torque_correction=1.0, **base)
+    plain = EVSRMEnv(params=params, tables=tables, action_mode="torque", braking=True)
+    assert wide.t_cmd_max == pytest.approx(2 * plain.t_cmd_max) and fine.t_cmd_max == 1.0
+    assert fine.torque_to_action(0.5)[0] == pytest.approx(0.5)
+    for env in (wide, fine):  # the same correction, 0.5 N·m, on the same base
+        env.reset(seed=0)
+    _, _, _, _, i_wide = wide.step(wide.torque_to_action(0.5))
+    _, _, _, _, i_fine = fine.step(fine.torque_to_action(0.5))
+    assert i_fine["t_cmd"] == pytest.approx(i_wide["t_cmd"], abs=1e-6) and i_fine["t_cmd"] > 0
+    with pytest.raises(ValueError, match="torque_correction"):
+        EVSRMEnv(params=params, tables=tables, action_mode="torque", braking=True,
+                 torque_correction=1.0)
+    with pytest.raises(ValueError, match="torque_correction"):
+        EVSRMEnv(params=params, tables=tables, torque_correction=-1.0, **base)

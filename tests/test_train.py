@@ -1,4 +1,5 @@
-"""Smoke trainings with scripts/train.py: PPO and SAC run end to end, save, and reload."""
+"""Smoke trainings with agents.train (ev-srm-train, scripts/train.py): PPO and SAC run end to
+end, save, and reload."""
 
 import importlib.util
 import json
@@ -8,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import agents.train
 import ev_srm_env.splits as splits
 from agents.evaluate import SB3Policy, evaluate
 from agents.residual import Residual
@@ -27,7 +29,7 @@ def _script(name):
 
 
 def _train_module():
-    return _script("train")
+    return agents.train
 
 
 SMALL_VALIDATION = Split("validation", ("paper_cycle",), (0,), (20_000,))
@@ -37,7 +39,7 @@ SMALL_VALIDATION = Split("validation", ("paper_cycle",), (0,), (20_000,))
 @pytest.mark.parametrize("algo, extra", [
     ("ppo", ["--n-envs", "2", "--hyperparams",
              '{"n_steps": 512, "batch_size": 256, "n_epochs": 2}']),
-    ("ppo", ["--n-envs", "2", "--copper-budget", "0.9", "--env-kwargs",
+    ("ppo", ["--n-envs", "2", "--copper-budget", "0.9", "--random-drive", "0.5", "--env-kwargs",
              '{"episode_s": 2.0, "action_mode": "torque", "braking": true}', "--hyperparams",
              '{"n_steps": 256, "batch_size": 256, "n_epochs": 1}']),
     ("sac", ["--hyperparams", '{"learning_starts": 500, "train_freq": 4, "gradient_steps": 1}']),
@@ -63,6 +65,8 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, monkeypatch, algo, ex
     line = json.loads((run / "eval" / "validation.jsonl").read_text().splitlines()[0])
     assert sorted(line["rmse_ratio"]) == ["paper_cycle", "random"]
     torque = "--copper-budget" in extra
+    assert saved["args"]["random_drive"] == (0.5 if torque else 0.0)  # training only: below,
+    # the models' env arguments hold no random_drive
     if torque:  # the multiplier moved, never below 0
         lagrange = json.loads((run / "final" / "lagrangian.json").read_text())
         assert lagrange["budget"] > 0 and len(lagrange["history"]) == 4
@@ -101,7 +105,9 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, monkeypatch, algo, ex
                                   ["--copper-budget", "-1"], ["--lagrange-lr", "0"],
                                   ["--residual", "lut", "--residual-scale", "-1"],
                                   ["--residual", "lut", "--residual-space", "angles"],
-                                  ["--residual-scale", "0.5"], ["--residual-alone"]])
+                                  ["--residual-scale", "0.5"], ["--residual-alone"],
+                                  ["--random-drive", "2"],
+                                  ["--env-kwargs", '{"random_drive": 0.5}']])
 def test_bad_arguments_are_refused(argv):
     train = _train_module()
     with pytest.raises(SystemExit):
@@ -114,5 +120,5 @@ def test_rl_zoo_linear_schedules_fall_from_their_start_to_zero():
     assert kwargs["clip_range"] == 0.2
     assert kwargs["learning_rate"](1.0) == pytest.approx(3e-4)
     assert kwargs["learning_rate"](0.25) == pytest.approx(7.5e-5)
-    with pytest.raises(SystemExit, match="learning_rate"):
+    with pytest.raises(ValueError, match="learning_rate"):
         train.algo_kwargs({"learning_rate": "exp_3e-4"}, 2)

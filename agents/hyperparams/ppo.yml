@@ -1,7 +1,7 @@
-# SB3 PPO on EVSRM-v1, in rl-zoo3's format; scripts/train.py reads the same file. The shipped
+# SB3 PPO on EVSRM-v1, in rl-zoo3's format; ev-srm-train reads the same file. The shipped
 # agent's (agents/trained/EVSRM-v1/training.json): with rl-zoo3,
 #   python -m rl_zoo3.train --algo ppo --env EVSRM-v1 --gym-packages ev_srm_env \
-#       --conf-file scripts/hyperparams/ppo.yml --env-kwargs action_mode:"'torque'" \
+#       --conf-file agents/hyperparams/ppo.yml --env-kwargs action_mode:"'torque'" \
 #       braking:True torque_feedforward:True torque_kp:47.2
 # (rl-zoo3 has neither the copper multiplier nor the validation split's model selection of
 # scripts/train.py: use train.py for those).

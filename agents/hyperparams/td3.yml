@@ -1,5 +1,5 @@
 # SB3 TD3 on EVSRM-v1, in rl-zoo3's format (python -m rl_zoo3.train --algo td3 --env EVSRM-v1
-# --gym-packages ev_srm_env --conf-file scripts/hyperparams/td3.yml). scripts/train.py reads
+# --gym-packages ev_srm_env --conf-file agents/hyperparams/td3.yml). ev-srm-train reads
 # the same file.
 EVSRM-v1:
   n_timesteps: !!float 3e5

@@ -1,5 +1,5 @@
 # SB3 SAC on EVSRM-v1, in rl-zoo3's format (python -m rl_zoo3.train --algo sac --env EVSRM-v1
-# --gym-packages ev_srm_env --conf-file scripts/hyperparams/sac.yml). scripts/train.py reads
+# --gym-packages ev_srm_env --conf-file agents/hyperparams/sac.yml). ev-srm-train reads
 # the same file.
 EVSRM-v1:
   n_timesteps: !!float 3e5

@@ -1,0 +1,102 @@
+"""Tune the stronger classical baselines on the validation split (never on the test split).
+
+    ev-srm-tune-baselines           # writes results/baseline_tuning.md / .csv
+                                    # (python scripts/tune_baselines.py is the same command)
+
+Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
+``lut_2dof`` (feed-forward gain k_ff, w, ω_n) and ``lut_ffp`` (ω_n, which sets its K_p) through
+the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
+look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
+the validation scenarios; a setting that spends more copper than the LUT on average, or faults
+more often, is not eligible. (The LUT itself faults on some random profiles: an angle shift past
+30° on an uphill grade leaves no forward torque in its window, and the vehicle rolls back.) The
+best eligible setting of each controller is printed in the form of
+:data:`agents.baselines.TUNED`, which holds the chosen ones.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agents.baselines import FeedforwardPPolicy, PreviewLookupTablePolicy, TwoDofPolicy
+from agents.commands.common import add_quiet, make_parser, progress
+from agents.evaluate import evaluate_split, make_env, split_episodes
+from ev_srm_env.splits import VALIDATION
+
+GRID: dict[str, dict[str, tuple[float, ...]]] = {
+    "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
+                    "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
+    "lut_2dof": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
+                 "k_ff": (0.7, 1.0, 1.3)},
+    "lut_ffp": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0)},
+}
+CLASSES = {"lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
+           "lut_ffp": FeedforwardPPolicy}
+
+
+def validation_metrics(policy, bar=None) -> dict[str, dict]:
+    """``{scenario: metrics}`` of ``policy`` (a name or an object) over the validation split."""
+    return {s: m for s, (m, _) in evaluate_split(policy, VALIDATION, progress=bar).items()}
+
+
+def main(argv=None) -> int:
+    ap = make_parser(__doc__)
+    ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    add_quiet(ap)
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    settings = 1 + sum(int(np.prod([len(v) for v in grid.values()])) for grid in GRID.values())
+    bar = progress(settings * split_episodes(VALIDATION), "tuning", args.quiet)
+    ref = validation_metrics("lut", bar)
+    ref_faults = sum(m["faults"] for m in ref.values())
+    print(f"lut: {ref_faults} faults in the validation split", flush=True)
+    env = make_env("lut")
+    rows = []
+    for name, grid in GRID.items():
+        keys = list(grid)
+        for values in itertools.product(*grid.values()):
+            setting = dict(zip(keys, values, strict=True))
+            # lut_ffp's gain is an env argument: the harness makes its env from the policy's
+            m = validation_metrics(CLASSES[name](None if name == "lut_ffp" else env, **setting),
+                                   bar)
+            rmse = float(np.mean([m[s]["rmse"] / ref[s]["rmse"] for s in m]))
+            cu = float(np.mean([m[s]["e_cu"] / ref[s]["e_cu"] for s in m]))
+            faults = sum(m[s]["faults"] for s in m)
+            rows.append((name, setting, rmse, cu, faults))
+            print(f"{name} {setting}: RMSE ×{rmse:.3f}, copper ×{cu:.3f} of the LUT, "
+                  f"{faults} faults ({time.perf_counter() - t0:.0f} s)", flush=True)
+    bar.close()
+    args.out.mkdir(parents=True, exist_ok=True)
+    lines = ["| controller | setting | RMSE / LUT | copper / LUT | faults | chosen |",
+             "|---|---|---|---|---|---|"]
+    best = {}
+    for name in GRID:
+        ok = [r for r in rows if r[0] == name and r[3] <= 1.0 and r[4] <= ref_faults]
+        best[name] = min(ok, key=lambda r: r[2])[1] if ok else None
+    with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["controller", "omega_n", "preview", "k_ff", "rmse_ratio", "copper_ratio",
+                    "faults"])
+        for name, setting, rmse, cu, faults in rows:
+            w.writerow([name, setting["omega_n"], setting.get("preview", ""),
+                        setting.get("k_ff", ""), rmse, cu, faults])
+            chosen = "**yes**" if setting == best[name] else ""
+            text = ", ".join(f"{k} = {v:g}" for k, v in setting.items())
+            lines.append(f"| {name} | {text} | {rmse:.3f} | {cu:.3f} | {faults} | {chosen} |")
+    (args.out / "baseline_tuning.md").write_text(
+        "Classical baselines tuned on the validation split (`python scripts/tune_baselines.py`):"
+        " speed RMSE and copper loss over the paper's LUT controller's, averaged over "
+        f"{', '.join(s for s, _, _ in VALIDATION.jobs())}.\n\n" + "\n".join(lines) + "\n")
+    print("TUNED =", best)
+    print(f"in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
