@@ -64,6 +64,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ev_srm_env import _validate as V
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.kernels.control import ROLLBACK_SPEED as _KERNEL_ROLLBACK_SPEED
 from ev_srm_env.kernels.control import feedforward_torques, serve_torques, servo_limits_many
@@ -132,7 +133,7 @@ class _SpeedPIPolicy:
                              "tables (its control_tables) with braking=True")
         p = base.base_params
         self.speed_ratio = base.omega_scale / base.v_scale  # GR / r: rad/s of motor per m/s
-        inertia = p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / self.speed_ratio ** 2
+        inertia = p.motor.j_m + p.load_inertia  # J_eq at the motor shaft (kg·m²)
         self.kp = 2 * zeta * omega_n * inertia
         self.ki = omega_n ** 2 * inertia
         self.ts = base.control_dt
@@ -346,12 +347,10 @@ def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
     """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
     bandwidth ``omega_n`` (rad/s): 2·ω_n·J_eq·GR/r, with J_eq = J_m + k_m·m·(r/GR)² the inertia
     (kg·m²) seen at the motor shaft (eqs 9–11) of ``params`` (the default preset if None)."""
-    if not (isinstance(omega_n, (int, float)) and math.isfinite(omega_n) and omega_n > 0):
-        raise ValueError(f"omega_n must be a finite number > 0 (rad/s), got {omega_n!r}")
+    omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
     p = paper_1hp_8_6() if params is None else params
     gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
-    j_eq = p.motor.j_m + p.vehicle.k_m * p.vehicle.mass / gr_r ** 2
-    return round(2.0 * float(omega_n) * j_eq * gr_r, 1)
+    return round(2.0 * omega_n * (p.motor.j_m + p.load_inertia) * gr_r, 1)
 
 
 FFP_KP = ffp_gain(TUNED["lut_ffp"]["omega_n"])
@@ -409,6 +408,26 @@ BASELINES: dict[str, Baseline] = {
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
 the stronger classical baselines built on the latter (preview; feed-forward + PI;
 feed-forward + P in the env's torque interface)."""
-CLASSICAL = ("lut", "lut_preview", "lut_2dof", "lut_ffp")
-"""The classical controllers an agent is compared with (the best per scenario); the fixed-angle
-one is far behind on every scenario and left out."""
+
+
+def make_baseline(name: str, env=None, **setting):
+    """The baseline ``name`` of :data:`BASELINES` with ``setting`` (e.g. ``omega_n=40``) for the
+    harness. ``lut_ffp``'s gain is an env argument, so it is made without an env (the harness
+    makes one from its :attr:`~FeedforwardPPolicy.env_kwargs`); the others read ``env`` (by
+    default the one :func:`agents.evaluate.make_env` makes for ``name``)."""
+    if name not in BASELINES:
+        raise ValueError(f"unknown baseline {name!r}; use one of {sorted(BASELINES)}")
+    if name == "lut_ffp":
+        return FeedforwardPPolicy(None, **setting)
+    if env is None:
+        from agents.evaluate import make_env
+
+        env = make_env(name)
+    return BASELINES[name](env, **setting)
+
+
+CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp")
+"""The classical controllers an agent is compared with (the best per scenario, by speed RMSE).
+The paper's fixed-angle controller is far behind on the cycles, but under the random profiles'
+angle shifts its window keeps it from running away, and it is the best there on the test
+block."""

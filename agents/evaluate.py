@@ -240,8 +240,13 @@ def find_model(path: str | os.PathLike) -> ModelFiles:
     if beside:
         kwargs_file = path.with_name("env_kwargs.json")
         stats = path.with_name("vecnormalize.pkl")
-        kwargs = (env_arguments(json.loads(kwargs_file.read_text()), str(kwargs_file))
-                  if kwargs_file.is_file() else {})
+        kwargs = {}
+        if kwargs_file.is_file():
+            try:
+                kwargs = env_arguments(json.loads(kwargs_file.read_text()), str(kwargs_file))
+            except json.JSONDecodeError as err:
+                raise ValueError(f"{kwargs_file}: not JSON ({err})") from None
+            kwargs = {k: v for k, v in kwargs.items() if k not in TRAINING_ONLY}
         return ModelFiles("ev-srm-env", path, stats if stats.is_file() else None, kwargs,
                           None, None, beside, note)
     zoo = _zoo_config_dir(path.parent)
@@ -440,7 +445,8 @@ def make_policy(spec, env: gym.Env | None):
 def run_episode(env: gym.Env, policy, seed: int | None = None) -> dict[str, Any]:
     """One episode of ``policy`` in ``env``, reset with ``seed``. Returns the record: one array
     per :data:`RECORD_FIELDS` (one entry per step) plus ``fault`` (the terminating fault or
-    ``""``) and ``scenario`` (its name)."""
+    ``""``) and ``scenario`` (its name). An episode cut short by a wrapper (it ends before the
+    scenario does, with no fault) raises ValueError."""
     obs, _ = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
@@ -452,10 +458,16 @@ def run_episode(env: gym.Env, policy, seed: int | None = None) -> dict[str, Any]
     while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(act(obs))
         rows.append(info)
+    base = cast("EVSRMEnv", env.unwrapped)
+    if not info.get("fault") and len(rows) < base.max_steps:
+        raise ValueError(f"the episode of {base.scenario.name!r} ended after {len(rows)} of its "
+                         f"{base.max_steps} steps with no fault: a wrapper (e.g. a TimeLimit, "
+                         f"or an rl-zoo3 env_wrapper) cut it short, so its metrics would not be "
+                         f"the scenario's")
     record: dict[str, Any] = {k: np.array([r[k] for r in rows], dtype=float)
                               for k in RECORD_FIELDS}
     record["fault"] = info.get("fault") or ""
-    record["scenario"] = cast("EVSRMEnv", env.unwrapped).scenario.name
+    record["scenario"] = base.scenario.name
     return record
 
 

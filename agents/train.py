@@ -50,6 +50,7 @@ import argparse
 import dataclasses
 import inspect
 import json
+import math
 import shlex
 import time
 from dataclasses import dataclass, field
@@ -224,8 +225,8 @@ def parse_args(argv=None) -> Args:
         ap.error(f"--random-drive: a share in [0, 1], got {args.random_drive!r}")
     if "random_drive" in env_kwargs:
         ap.error("--env-kwargs: random_drive is a training option: pass --random-drive")
-    check_env(ap, "--env-kwargs", scenario="random",
-              randomize=tuple(r for r in args.randomize.split(",") if r), **env_kwargs)
+    check_env(ap, "--env-kwargs", env_kwargs, scenario="random",
+              randomize=tuple(r for r in args.randomize.split(",") if r))
     return args
 
 
@@ -288,7 +289,10 @@ def parse_expression(text: str, field: str = "policy_kwargs"):
             items = [value(e) for e in node.elts]
             return items if isinstance(node, ast.List) else tuple(items)
         if isinstance(node, ast.Dict) and None not in node.keys:
-            return {value(k): value(v) for k, v in zip(node.keys, node.values, strict=True)}
+            keys = [value(k) for k in node.keys]
+            if not all(isinstance(k, (str, int, float)) for k in keys):
+                raise ValueError(f"{field}: dict keys must be strings or numbers in {text!r}")
+            return dict(zip(keys, (value(v) for v in node.values), strict=True))
         if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
                 and node.func.id == "dict" and not node.args
                 and all(k.arg is not None for k in node.keywords)):
@@ -314,13 +318,22 @@ def algo_kwargs(hp: dict, n_actions: int) -> dict:
     from stable_baselines3.common.noise import NormalActionNoise
 
     kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KWARGS}
-    kwargs["policy_kwargs"] = parse_expression(kwargs.get("policy_kwargs", ""))
+    policy_kwargs = kwargs.get("policy_kwargs", "")
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = parse_expression(policy_kwargs)
+    if not isinstance(policy_kwargs, dict):
+        raise ValueError(f"policy_kwargs: a dict (or its expression), got {policy_kwargs!r}")
+    kwargs["policy_kwargs"] = policy_kwargs
     for key in ("learning_rate", "clip_range"):  # rl-zoo3's linear schedules, "lin_<start>"
         value = kwargs.get(key)
         if isinstance(value, str):
-            if not value.startswith("lin_"):
-                raise ValueError(f"{key}: {value!r} is neither a number nor lin_<start>")
-            start = float(value[4:])
+            try:
+                start = float(value[4:]) if value.startswith("lin_") else math.nan
+            except ValueError:
+                start = math.nan
+            if not math.isfinite(start) or start <= 0:
+                raise ValueError(f"{key}: {value!r} is neither a number nor lin_<start>, "
+                                 f"start > 0")
             kwargs[key] = lambda progress_remaining, start=start: progress_remaining * start
     if hp.get("noise_type") == "normal":
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions),
@@ -332,8 +345,13 @@ def normalize_kwargs(hp: dict) -> dict | None:
     """``VecNormalize`` arguments of an rl-zoo3 entry, or None for no normalisation."""
     normalize = hp.get("normalize", False)
     if isinstance(normalize, str):
-        return parse_expression(normalize, "normalize")
-    return {} if normalize is True else None
+        normalize = parse_expression(normalize, "normalize")
+    if isinstance(normalize, bool):
+        return {} if normalize else None
+    if not isinstance(normalize, dict):
+        raise ValueError(f"normalize: true, false or a dict of VecNormalize arguments, got "
+                         f"{normalize!r}")
+    return dict(normalize)
 
 
 def train(args: Args) -> Path:

@@ -106,11 +106,13 @@ def pair(name: str, value, unit: str = "") -> tuple[float, float]:
 
 
 def names(name: str, value, options) -> tuple[str, ...]:
-    """``value``, a tuple or list of strings from ``options``, as a tuple; else raises naming
-    ``name`` (a bare string is refused: it would be read letter by letter)."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, (tuple, list)):
+    """``value``, an iterable of strings from ``options`` (a tuple, list, set or array), as a
+    tuple; else raises naming ``name`` (a bare string is refused: it would be read letter by
+    letter)."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
         raise ArgumentTypeError(f"{name} must be a tuple of names from {tuple(options)}, got "
                                 f"{value!r}")
+    value = [str(v) if isinstance(v, np.str_) else v for v in value]
     unknown = [v for v in value if not isinstance(v, str) or v not in options]
     if unknown:
         raise ValueError(f"unknown {name} {unknown}; use {tuple(options)}")

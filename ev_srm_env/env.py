@@ -420,7 +420,7 @@ class EVSRMEnv(gym.Env):
         p = self.base_params  # nominal: the randomised mass and wind stay unknown
         veh, drv, mot = p.vehicle, p.drivetrain, p.motor
         gr_r = drv.gear_ratio / veh.r_wheel
-        k[L.K_FF_INERTIA] = (mot.j_m + veh.k_m * veh.mass / gr_r ** 2) * gr_r
+        k[L.K_FF_INERTIA] = (mot.j_m + p.load_inertia) * gr_r
         k[L.K_FF_VISCOUS] = (mot.b_m + drv.k_coupling) * gr_r
         k[L.K_FF_LEVER] = 1.0 / gr_r
         k[L.K_FF_AXLE] = veh.b_a / veh.r_wheel ** 2

@@ -30,6 +30,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=SHIPPED_AGENT.parent,
                     help="the shipped agent's folder (in the package)")
     args = ap.parse_args(argv)
+    needed = [args.run / n for n in ("args.json", "final/timing.json", "eval/evaluations.npz",
+                                     "best/best_model.zip", "best/vecnormalize.pkl",
+                                     "best/env_kwargs.json")]
+    missing = [str(p) for p in needed if not p.is_file()]
+    if missing:  # checked before anything is copied: the shipped agent stays whole
+        ap.error(f"run: {args.run} lacks {', '.join(missing)}")
     saved = json.loads((args.run / "args.json").read_text())
     timing = json.loads((args.run / "final" / "timing.json").read_text())
     evals = np.load(args.run / "eval" / "evaluations.npz")
@@ -48,6 +54,7 @@ def main(argv=None) -> int:
     else:  # a plain agent replacing a residual one
         (args.out / FILE_NAME).unlink(missing_ok=True)
     training = {"algo": saved["args"]["algo"], "timesteps": timing["timesteps"],
+                "random_drive": saved["args"].get("random_drive", 0.0),
                 "minutes": round(timing["seconds"] / 60, 1),
                 "best_at_step": int(evals["timesteps"][best]),
                 "best_validation_score": -float(evals["results"][best].mean()),

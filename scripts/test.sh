@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Set up .venv if needed, then lint and run the whole test suite, and its small cases once more
-# with numba's JIT disabled (the kernels as plain Python).
+# Set up .venv if needed, then: ruff and mypy, the whole test suite, its small cases once more
+# with numba's JIT disabled (the kernels as plain Python), the docs site built strictly, and the
+# wheel installed and run in a clean venv.
 source "$(dirname "${BASH_SOURCE[0]}")/_setup.sh"
 ruff check .
 mypy  # the files and settings of pyproject's [tool.mypy]

@@ -61,7 +61,8 @@ def test_shipped_tables_are_the_selection_of_their_own_sweep(shipped):
 
 @pytest.mark.slow
 def test_shipped_tables_match_a_fresh_sweep_of_the_default_plant(shipped):
-    """If the physics changes, the package data is stale: rebuild with scripts/build_lut.py."""
+    """If the physics changes, the package data is stale: rebuild it with
+    ``scripts/build_lut.py --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz``."""
     plant = Plant()
     s = int(np.argmin(np.abs(shipped.proposed.speed_rpm - 300.0)))
     for res in shipped[:4]:
@@ -212,21 +213,24 @@ def test_preview_cuts_the_paper_cycle_error_at_no_more_copper_loss(shipped):
 
 
 def test_tuned_settings_are_the_tuning_records_choice():
-    """agents.baselines.TUNED holds the settings results/baseline_tuning.md marks as chosen:
-    the least mean RMSE among the settings within the LUT's copper and faults."""
+    """agents.baselines.TUNED holds the settings results/baseline_tuning.csv leads to under
+    the tuning's own rule (tune_baselines.choose), over a grid that brackets each choice."""
     import csv
     from pathlib import Path
 
     from agents.baselines import TUNED
+    from agents.commands.tune_baselines import GRID, choose
 
-    root = Path(__file__).resolve().parents[1] / "results"
-    with open(root / "baseline_tuning.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    lut_faults = min(int(r["faults"]) for r in rows if r["controller"] == "lut_preview"
-                     and float(r["preview"]) == 0.0 and float(r["omega_n"]) == 10.0)
+    path = Path(__file__).resolve().parents[1] / "results" / "baseline_tuning.csv"
+    with open(path, newline="") as f:
+        table = list(csv.DictReader(f))
+    ref_faults = int(next(r["faults"] for r in table if r["controller"] == "lut"))
+    rows = [(r["controller"], {k: float(r[k]) for k in GRID[r["controller"]]},
+             float(r["rmse_ratio"]), float(r["copper_ratio"]), int(r["faults"]))
+            for r in table if r["controller"] in GRID]
     for name, setting in TUNED.items():
-        mine = [r for r in rows if r["controller"] == name]
-        ok = [r for r in mine if float(r["copper_ratio"]) <= 1.0 and int(r["faults"]) <= lut_faults]
-        best = min(ok, key=lambda r: float(r["rmse_ratio"]))
-        assert {k: float(best[k]) for k in setting} == setting, name
-        assert len(mine) >= 9  # a grid, not one point
+        assert choose(rows, name, ref_faults) == setting, name
+        assert sum(r[0] == name for r in rows) == np.prod([len(v) for v in GRID[name].values()])
+        for key, value in setting.items():  # not at the grid's upper edge
+            assert value < max(GRID[name][key]) or key != "omega_n", (name, key)
+    assert choose([("x", {"a": 1.0}, 0.5, 1.01, 0)], "x", 0) is None  # over the copper

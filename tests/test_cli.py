@@ -59,6 +59,8 @@ def test_help_shows_the_defaults(module, default, capsys):
     (agents.train, ["--env-kwargs", "control_dt:-1"], ["--env-kwargs", "control_dt"]),
     (agents.train, ["--randomize", "grade,snow"], ["--randomize", "'snow'"]),
     (agents.train, ["--random-drive", "1.5"], ["--random-drive", "[0, 1]"]),
+    (agents.train, ["--env-kwargs", '{"scenario": "udds"}'], ["--env-kwargs", "'scenario'"]),
+    (evaluate, ["--env-kwargs", '{"scenario": "udds"}'], ["--env-kwargs", "--scenario"]),
     (agents.train, ["--timesteps", "-5"], ["--timesteps", "≥ 0"]),
     (agents.train, ["--budget-reference", "pid"], ["--budget-reference", "lut_2dof"]),
 ])

@@ -335,11 +335,20 @@ def test_random_scenario_is_seeded_and_stays_within_the_vehicle_limits():
     assert events.size and np.all((events >= 5) & (events <= 35)) and not np.any(a.offset)
 
 
+OLD_PROFILES_SHA256 = "575d093d376a2286f396a86bcbc71c36758236b335d731efe546283276b7ca2f"
+"""The profiles of seeds 0–4 (grade, load, shift) as commit f5a5fff drew them, before drive
+segments existed (the validation and test blocks were drawn so)."""
+
+
 def test_random_drive_segments_are_regulation_like_and_off_by_default(params, tables):
-    plain = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load", "shift"))
-    same = R.random_scenario(np.random.default_rng(5), randomize=("grade", "load", "shift"),
-                             drive=0.0)
-    assert all(np.array_equal(x, y) for x, y in zip(plain[2:], same[2:], strict=True))
+    import hashlib
+
+    digest = hashlib.sha256()
+    for seed in range(5):
+        s = R.random_scenario(np.random.default_rng(seed), randomize=("grade", "load", "shift"))
+        for a in (s.speed_t, s.speed_v, s.load_f, s.grade, s.offset):
+            digest.update(np.round(np.asarray(a, float), 12).tobytes())
+    assert digest.hexdigest() == OLD_PROFILES_SHA256  # drive = 0: the profiles as they were
     for seed in range(20):
         s = R.random_scenario(np.random.default_rng(seed), drive=1.0)
         dt, dv = np.diff(s.speed_t), np.diff(s.speed_v)
@@ -353,8 +362,11 @@ def test_random_drive_segments_are_regulation_like_and_off_by_default(params, ta
     with pytest.raises(ValueError, match="drive"):
         R.random_scenario(np.random.default_rng(0), drive=1.5)
     env = EVSRMEnv(random_drive=0.5, params=params, tables=tables)
+    plain = EVSRMEnv(params=params, tables=tables)
     env.reset(seed=3)
-    assert np.all(np.diff(env.scenario.speed_t)[1:] >= 0)
+    plain.reset(seed=3)
+    assert not np.array_equal(env.scenario.speed_v, plain.scenario.speed_v)
+    assert np.median(np.diff(env.scenario.speed_t)) < np.median(np.diff(plain.scenario.speed_t))
     with pytest.raises(ValueError, match="random_drive"):
         EVSRMEnv(scenario="paper_cycle", random_drive=0.5, params=params, tables=tables)
     with pytest.raises(ValueError, match="random_drive"):

@@ -460,3 +460,47 @@ def test_a_models_env_arguments_must_be_the_envs(tmp_path):
     (folder / "env_kwargs.json").write_text("[1, 2]")
     with pytest.raises(ValueError, match="env_kwargs.json: env arguments must be a mapping"):
         find_model(folder)
+
+
+def test_an_episode_cut_short_by_a_wrapper_is_refused():
+    from gymnasium.wrappers import TimeLimit
+
+    from agents.evaluate import run_episode
+
+    env = TimeLimit(gym.make("EVSRM-v1", scenario=SHORT), max_episode_steps=5)
+    with pytest.raises(ValueError, match="ended after 5 of its 20 steps"):
+        run_episode(env, lambda obs: np.zeros(2, dtype=np.float32), seed=0)
+    record = run_episode(gym.make("EVSRM-v1", scenario=SHORT),
+                         lambda obs: np.zeros(2, dtype=np.float32), seed=0)
+    assert record["v"].size == 20
+
+
+def test_a_models_training_scenario_is_left_to_the_harness(tmp_path):
+    import json
+    import shutil
+
+    from agents.evaluate import SHIPPED_AGENT, find_model
+
+    folder = tmp_path / "agent"
+    shutil.copytree(SHIPPED_AGENT.parent, folder)
+    kwargs = json.loads((folder / "env_kwargs.json").read_text())
+    (folder / "env_kwargs.json").write_text(json.dumps(
+        {**kwargs, "scenario": "random", "randomize": ["grade"]}))
+    assert find_model(folder).env_kwargs == kwargs
+    (folder / "env_kwargs.json").write_text("{")
+    with pytest.raises(ValueError, match="env_kwargs.json: not JSON"):
+        find_model(folder)
+
+
+def test_dict_valued_hyperparameters_are_taken_or_refused_by_name():
+    from agents.train import algo_kwargs, normalize_kwargs
+
+    assert normalize_kwargs({"normalize": {"norm_reward": False}}) == {"norm_reward": False}
+    assert normalize_kwargs({"normalize": "True"}) == {} and normalize_kwargs({}) is None
+    assert algo_kwargs({"policy_kwargs": {"net_arch": [64]}}, 1)["policy_kwargs"] == {
+        "net_arch": [64]}
+    for hp, field in (({"normalize": "3"}, "normalize"), ({"policy_kwargs": "[64]"},
+                                                           "policy_kwargs"),
+                      ({"learning_rate": "lin_abc"}, "learning_rate")):
+        with pytest.raises(ValueError, match=field):
+            algo_kwargs(hp, 1) if field != "normalize" else normalize_kwargs(hp)

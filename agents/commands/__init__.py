@@ -15,6 +15,8 @@ command                   module                                      shim
 They share :mod:`agents.commands.common`: argument checks that end in a one-line argparse error
 (exit status 2) before any work, defaults shown in ``--help``, and tqdm progress bars on stderr
 (off with ``--quiet``, and when stderr is no terminal). Outputs go under ``--out``, by default
-``results/`` in the current directory; inputs (tables, cycles, hyperparameters, the shipped
-agent) are package data, so the commands run from any folder of any install.
+``runs/`` (training) or ``results/`` (the others; ``results/<split>/`` for a comparison on a
+split other than the test split) in the current directory, never into the package; inputs
+(tables, cycles, hyperparameters, the shipped agent) are package data, so the commands run from
+any folder of any install.
 """

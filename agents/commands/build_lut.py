@@ -1,7 +1,8 @@
-"""Build the look-up tables of the paper's two controllers and ship them as package data.
+"""Build the look-up tables of the paper's two controllers (the package data's, rebuilt).
 
-    ev-srm-build-lut            # rebuilds ev_srm_env/data/control_tables_*.npz (in the package)
-    ev-srm-build-lut --out tables.npz --figure ''   # elsewhere, no figure
+    ev-srm-build-lut            # writes results/control_tables_paper_1hp_8_6.npz
+    ev-srm-build-lut --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz   # replaces the
+                                # shipped tables (in a checkout: what a maintainer does)
 
 (``python scripts/build_lut.py`` is the same command.)
 
@@ -62,7 +63,9 @@ def plot(tables, path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = make_parser(__doc__)
-    ap.add_argument("--out", type=Path, default=DEFAULT_TABLES_PATH, help="NPZ file to write")
+    ap.add_argument("--out", type=Path, default=Path("results") / DEFAULT_TABLES_PATH.name,
+                    help="NPZ file to write (the shipped tables are "
+                         "ev_srm_env/data/control_tables_paper_1hp_8_6.npz)")
     ap.add_argument("--figure", default=str(Path("results") / "lut.png"),
                     help="figure of the table and envelopes ('' for none)")
     add_quiet(ap)

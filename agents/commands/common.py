@@ -66,15 +66,20 @@ def kwargs_arg(parser: argparse.ArgumentParser, flag: str, text: str) -> dict:
         parser.error(f"{flag}: {err}")
 
 
-def check_env(parser: argparse.ArgumentParser, flag: str, **env_kwargs) -> None:
-    """Makes the env once with ``env_kwargs``; a parser error naming ``flag`` if it refuses
-    them (an unknown argument, a value out of range)."""
+def check_env(parser: argparse.ArgumentParser, flag: str, env_kwargs: dict, **fixed) -> None:
+    """Makes the env once with ``env_kwargs`` (the user's, from ``flag``) and ``fixed`` (what
+    the command sets itself, e.g. ``scenario``); a parser error naming ``flag`` if it names one
+    of ``fixed`` or the env refuses them (an unknown argument, a value out of range)."""
     import gymnasium as gym
 
     from agents.evaluate import ENV_ID
 
+    clash = sorted(set(env_kwargs) & set(fixed))
+    if clash:
+        parser.error(f"{flag}: {clash} are set by the command itself (use "
+                     f"{', '.join('--' + k.replace('_', '-') for k in clash)})")
     try:
-        gym.make(ENV_ID, **env_kwargs).close()
+        gym.make(ENV_ID, **fixed, **env_kwargs).close()
     except (TypeError, ValueError) as err:
         parser.error(f"{flag}: {one_line(err)}")
 

@@ -29,13 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.baselines import (
-    CLASSICAL,
-    TUNED,
-    FeedforwardPPolicy,
-    PreviewLookupTablePolicy,
-    TwoDofPolicy,
-)
+from agents.baselines import CLASSICAL, TUNED, make_baseline
 from agents.commands.common import add_quiet, make_parser, policy_arg, progress
 from agents.evaluate import evaluate_split, make_env, split_episodes, write_table
 from ev_srm_env.splits import SPLITS
@@ -104,17 +98,13 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
     import matplotlib.pyplot as plt
 
     env = make_env("lut")
-    # lut_ffp's gain is an env argument: the harness makes its env from the policy's
-    make = {"lut_preview": lambda **kw: PreviewLookupTablePolicy(env, **kw),
-            "lut_2dof": lambda **kw: TwoDofPolicy(env, **kw),
-            "lut_ffp": lambda **kw: FeedforwardPPolicy(None, **kw)}
     points = []  # (controller, setting, scenario, rmse, e_cu, faults)
     bar = progress(sum(len(v) for _, v in PARETO.values()) * split_episodes(split), "pareto",
                    quiet)
     for name, (key, values) in PARETO.items():
         for value in values:
             bar.set_description(f"pareto: {name} {key} = {value}")
-            res = evaluate_split(make[name](**{key: value}), split, progress=bar)
+            res = evaluate_split(make_baseline(name, env, **{key: value}), split, progress=bar)
             points += [(name, f"{key}={value:g}", s, m["rmse"], m["e_cu"], m["faults"])
                        for s, (m, _) in res.items()]
     for label, res in fixed_points.items():
@@ -132,7 +122,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")
-        marks = {"lut": ("k^", 7)}
+        marks = {"fixed": ("bv", 7), "lut": ("k^", 7)}
         for p in points:
             if p[2] == scenario and p[0] not in PARETO:
                 style, size = marks.get(p[0], ("r*", 10))
@@ -151,7 +141,9 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
 
 def build_parser() -> argparse.ArgumentParser:
     ap = make_parser(__doc__)
-    ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: results/ for the test split, whose record "
+                         "the README shows; results/<split>/ for another)")
     ap.add_argument("--split", default="test", choices=sorted(set(SPLITS) - {"train"}),
                     help="the split to evaluate on")
     ap.add_argument("--agent", action="append", default=None,
@@ -172,12 +164,14 @@ def main(argv=None) -> int:
         if isinstance(policy, str):
             ap.error(f"--agent: {spec!r} is a baseline, not a saved model")
     split = SPLITS[args.split]
+    if args.out is None:
+        args.out = Path("results") if split.name == "test" else Path("results") / split.name
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results = {}
-    bar = progress((len(CLASSICAL) + 1 + len(agents)) * split_episodes(split),
+    bar = progress((len(CLASSICAL) + len(agents)) * split_episodes(split),
                    f"{split.name} split", args.quiet)
-    for name in ("fixed", *CLASSICAL):
+    for name in CLASSICAL:
         bar.set_description(f"{name} on the {split.name} split")
         results[name] = evaluate_split(name, split, progress=bar)
     labels = {}
@@ -201,7 +195,7 @@ def main(argv=None) -> int:
     print(f"tuned classical settings: {json.dumps(TUNED)}")
     _traces(results, split, args.out)
     if args.pareto:
-        pareto(split, {name: results[name] for name in ("lut", *labels)}, args.out,
+        pareto(split, {name: results[name] for name in ("fixed", "lut", *labels)}, args.out,
                args.quiet)
     met = sum(r["goal"] == "meets" for r in goal)
     print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")

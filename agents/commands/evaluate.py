@@ -57,14 +57,14 @@ def main(argv=None) -> int:
     scenarios = [scenario_arg(ap, "--scenario", s) for s in args.scenario]
     env_kwargs = kwargs_arg(ap, "--env-kwargs", args.env_kwargs)
     for scenario in scenarios:
-        check_env(ap, "--env-kwargs", scenario=scenario, **env_kwargs)
+        check_env(ap, "--env-kwargs", env_kwargs, scenario=scenario)
     policies = []
     for spec in specs:
         policy = policy_arg(ap, "--policy", spec)
         if not isinstance(policy, str):  # its env arguments under the user's
             print(f"{spec}: {policy.source}", flush=True)
-            check_env(ap, "--env-kwargs", scenario=scenarios[0],
-                      **{**policy.env_kwargs, **env_kwargs})
+            check_env(ap, "--env-kwargs", {**policy.env_kwargs, **env_kwargs},
+                      scenario=scenarios[0])
         name = policy if isinstance(policy, str) else _label(Path(spec))
         policies.append((name, policy))
     import matplotlib

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.baselines import FeedforwardPPolicy, PreviewLookupTablePolicy, TwoDofPolicy
+from agents.baselines import make_baseline
 from agents.commands.common import add_quiet, make_parser, progress
 from agents.evaluate import evaluate_split, make_env, split_episodes
 from ev_srm_env.splits import VALIDATION
@@ -34,15 +34,22 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
                     "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
     "lut_2dof": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
                  "k_ff": (0.7, 1.0, 1.3)},
-    "lut_ffp": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0)},
+    "lut_ffp": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 70.0, 80.0,
+                            100.0)},
 }
-CLASSES = {"lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
-           "lut_ffp": FeedforwardPPolicy}
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:
     """``{scenario: metrics}`` of ``policy`` (a name or an object) over the validation split."""
     return {s: m for s, (m, _) in evaluate_split(policy, VALIDATION, progress=bar).items()}
+
+
+def choose(rows, name: str, ref_faults: int) -> dict | None:
+    """The setting of ``name`` with the least RMSE ratio among ``rows`` ((controller, setting,
+    RMSE ratio, copper ratio, faults)) that spend no more copper than the LUT (ratio ≤ 1) and
+    fault no more often (``ref_faults``); None if none does."""
+    ok = [r for r in rows if r[0] == name and r[3] <= 1.0 and r[4] <= ref_faults]
+    return min(ok, key=lambda r: r[2])[1] if ok else None
 
 
 def main(argv=None) -> int:
@@ -62,9 +69,7 @@ def main(argv=None) -> int:
         keys = list(grid)
         for values in itertools.product(*grid.values()):
             setting = dict(zip(keys, values, strict=True))
-            # lut_ffp's gain is an env argument: the harness makes its env from the policy's
-            m = validation_metrics(CLASSES[name](None if name == "lut_ffp" else env, **setting),
-                                   bar)
+            m = validation_metrics(make_baseline(name, env, **setting), bar)
             rmse = float(np.mean([m[s]["rmse"] / ref[s]["rmse"] for s in m]))
             cu = float(np.mean([m[s]["e_cu"] / ref[s]["e_cu"] for s in m]))
             faults = sum(m[s]["faults"] for s in m)
@@ -75,14 +80,12 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     lines = ["| controller | setting | RMSE / LUT | copper / LUT | faults | chosen |",
              "|---|---|---|---|---|---|"]
-    best = {}
-    for name in GRID:
-        ok = [r for r in rows if r[0] == name and r[3] <= 1.0 and r[4] <= ref_faults]
-        best[name] = min(ok, key=lambda r: r[2])[1] if ok else None
+    best = {name: choose(rows, name, ref_faults) for name in GRID}
     with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["controller", "omega_n", "preview", "k_ff", "rmse_ratio", "copper_ratio",
                     "faults"])
+        w.writerow(["lut", 10.0, "", "", 1.0, 1.0, ref_faults])  # the reference itself
         for name, setting, rmse, cu, faults in rows:
             w.writerow([name, setting["omega_n"], setting.get("preview", ""),
                         setting.get("k_ff", ""), rmse, cu, faults])

@@ -2,9 +2,9 @@
 # agent's (agents/trained/EVSRM-v1/training.json): with rl-zoo3,
 #   python -m rl_zoo3.train --algo ppo --env EVSRM-v1 --gym-packages ev_srm_env \
 #       --conf-file agents/hyperparams/ppo.yml --env-kwargs action_mode:"'torque'" \
-#       braking:True torque_feedforward:True torque_kp:47.2
-# (rl-zoo3 has neither the copper multiplier nor the validation split's model selection of
-# scripts/train.py: use train.py for those).
+#       braking:True torque_feedforward:True torque_kp:113.3 torque_correction:1.0
+# (rl-zoo3 has neither the copper multiplier, the regulation-like drives (--random-drive) nor
+# the validation split's model selection of ev-srm-train: use it for those).
 EVSRM-v1:
   n_timesteps: !!float 6.5e6
   policy: 'MlpPolicy'
