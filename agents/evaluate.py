@@ -565,6 +565,34 @@ def evaluate_split(policy, split, env_kwargs: dict | None = None,
             for scenario, seeds, kwargs in split.jobs()}
 
 
+def _evaluate_job(job: tuple) -> tuple[dict[str, Any], list[dict]]:
+    """:func:`evaluate` of one job of :func:`evaluate_many` (module-level, so that process pools
+    and Ray can ship it)."""
+    policy, scenario, seeds, env_kwargs = job
+    return evaluate(policy, scenario, seeds=seeds, env_kwargs=env_kwargs)
+
+
+def evaluate_many(jobs, map: Callable = map) -> list[tuple[dict[str, Any], list[dict]]]:
+    """:func:`evaluate` of each job through ``map``: the builtin (serial, the default),
+    ``concurrent.futures``' ``Executor.map`` or any map with its signature (e.g. one over Ray
+    tasks). A job is ``(policy, scenario)``, ``(policy, scenario, seeds)`` or ``(policy,
+    scenario, seeds, env_kwargs)``; for a process pool or Ray the policy must be picklable (a
+    baseline name or a model path: each job loads its own). Returns the ``(metrics, records)``
+    of each job, in order, equal to the serial path's whatever the map."""
+    if not callable(map):
+        raise TypeError(f"map must be callable like the builtin map, got {map!r}")
+    full = []
+    for n, job in enumerate(jobs):
+        if not isinstance(job, (tuple, list)) or not 2 <= len(job) <= 4:
+            raise ValueError(f"job {n}: (policy, scenario[, seeds[, env_kwargs]]), got {job!r}")
+        policy, scenario = job[0], job[1]
+        seeds = job[2] if len(job) > 2 else (0,)
+        env_kwargs = job[3] if len(job) > 3 else None
+        full.append((str(policy) if isinstance(policy, os.PathLike) else policy, scenario,
+                     tuple(int(s) for s in seeds), dict(env_kwargs or {})))
+    return list(map(_evaluate_job, full))
+
+
 def split_episodes(split) -> int:
     """The number of episodes :func:`evaluate_split` runs on ``split``."""
     return sum(len(seeds) for _, seeds, _ in split.jobs())

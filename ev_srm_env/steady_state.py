@@ -19,7 +19,7 @@ from ._validate import ArgumentTypeError
 from .kernels import layout as L
 from .kernels.sweep import sweep_steady_state
 from .magnetics import static_torque
-from .params import ConverterParams, MotorParams
+from .params import ConverterParams, MotorParams, PlantParams
 from .plant import Plant
 
 DEG = math.pi / 180
@@ -313,6 +313,33 @@ def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RP
         sweep(plant, speeds, ons, i_ref, off, progress=tick) for ons, off in jobs)
     return ControlTables(fixed, fixed_brake, proposed, proposed_brake,
                          select_turn_on(proposed, torque_cmd), control_fingerprint(plant))
+
+
+def _build_one(job: tuple[PlantParams, dict]) -> ControlTables:
+    """:func:`build_control_tables` of one design (a module-level function, so that process
+    pools and Ray can ship it)."""
+    params, grid = job
+    return build_control_tables(Plant(params), **grid)
+
+
+def build_control_tables_many(params_list, map: Callable = map, **grid) -> list[ControlTables]:
+    """:func:`build_control_tables` for each :class:`~ev_srm_env.params.PlantParams` of
+    ``params_list`` (a sweep over motor designs), through ``map``: the builtin (serial, the
+    default), ``concurrent.futures``' ``Executor.map`` or any map with its signature (e.g. one
+    over Ray tasks). ``grid`` holds the keyword arguments of :func:`build_control_tables` other
+    than ``plant`` and ``progress`` (``speed_rpm``, ``theta_on_deg``, ``i_ref``,
+    ``torque_cmd``). Each design's tables are those of the serial path, whatever the map (each
+    job builds its own plant)."""
+    params_list = list(params_list)
+    bad = [n for n, p in enumerate(params_list) if not isinstance(p, PlantParams)]
+    if bad:
+        raise ArgumentTypeError(f"params_list must hold PlantParams; entries {bad} do not")
+    unknown = sorted(set(grid) - {"speed_rpm", "theta_on_deg", "i_ref", "torque_cmd"})
+    if unknown:
+        raise ValueError(f"build_control_tables_many: unknown grid arguments {unknown}")
+    if not callable(map):
+        raise ArgumentTypeError(f"map must be callable like the builtin map, got {map!r}")
+    return list(map(_build_one, [(p.check(), dict(grid)) for p in params_list]))
 
 
 def save_control_tables(path, tables: ControlTables, command: str = "") -> None:
