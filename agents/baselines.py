@@ -428,6 +428,6 @@ def make_baseline(name: str, env=None, **setting):
 
 CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp")
 """The classical controllers an agent is compared with (the best per scenario, by speed RMSE).
-The paper's fixed-angle controller is far behind on the cycles, but under the random profiles'
-angle shifts its window keeps it from running away, and it is the best there on the test
+The paper's fixed-angle controller is far behind on the cycles, but it never faulted under the
+random profiles' angle shifts (why is not yet analysed), and it is the best there on the test
 block."""

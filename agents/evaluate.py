@@ -80,7 +80,7 @@ LAYOUTS = {"ev-srm-env": "this project's (train.py, the shipped agent)",
 """The saved layouts :func:`find_model` reads, with their descriptions."""
 ZOO_ALGOS = {"a2c": "A2C", "ddpg": "DDPG", "ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 """rl-zoo3's algorithm names that are stable-baselines3's own (sb3-contrib's are not read)."""
-TRAINING_ONLY = ("scenario", "randomize", "render_mode")
+TRAINING_ONLY = ("scenario", "randomize", "random_drive", "render_mode")
 """Env arguments of a training run that the harness sets itself (rl-zoo3 saves them all)."""
 
 
@@ -459,11 +459,14 @@ def run_episode(env: gym.Env, policy, seed: int | None = None) -> dict[str, Any]
         obs, _, terminated, truncated, info = env.step(act(obs))
         rows.append(info)
     base = cast("EVSRMEnv", env.unwrapped)
-    if not info.get("fault") and len(rows) < base.max_steps:
-        raise ValueError(f"the episode of {base.scenario.name!r} ended after {len(rows)} of its "
-                         f"{base.max_steps} steps with no fault: a wrapper (e.g. a TimeLimit, "
-                         f"or an rl-zoo3 env_wrapper) cut it short, so its metrics would not be "
-                         f"the scenario's")
+    if len(rows) != base._steps:
+        raise ValueError(f"a wrapper stepped the env {base._steps} times in {len(rows)} steps "
+                         f"(a frame skip?): the record would miss steps")
+    if not info.get("fault") and base._steps < base.max_steps:
+        raise ValueError(f"the episode of {base.scenario.name!r} ended after {base._steps} of "
+                         f"its {base.max_steps} steps with no fault: a wrapper (e.g. a "
+                         f"TimeLimit, or an rl-zoo3 env_wrapper) cut it short, so its metrics "
+                         f"would not be the scenario's")
     record: dict[str, Any] = {k: np.array([r[k] for r in rows], dtype=float)
                               for k in RECORD_FIELDS}
     record["fault"] = info.get("fault") or ""
@@ -588,6 +591,8 @@ def evaluate_many(jobs, map: Callable = map) -> list[tuple[dict[str, Any], list[
         policy, scenario = job[0], job[1]
         seeds = job[2] if len(job) > 2 else (0,)
         env_kwargs = job[3] if len(job) > 3 else None
+        if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
+            raise ValueError(f"job {n}: seeds must be a sequence of ints, got {seeds!r}")
         full.append((str(policy) if isinstance(policy, os.PathLike) else policy, scenario,
                      tuple(int(s) for s in seeds), dict(env_kwargs or {})))
     return list(map(_evaluate_job, full))

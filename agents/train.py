@@ -327,6 +327,11 @@ def algo_kwargs(hp: dict, n_actions: int) -> dict:
     for key in ("learning_rate", "clip_range"):  # rl-zoo3's linear schedules, "lin_<start>"
         value = kwargs.get(key)
         if isinstance(value, str):
+            try:  # "3e-4": how YAML reads a float without a dot
+                kwargs[key] = float(value)
+                continue
+            except ValueError:
+                pass
             try:
                 start = float(value[4:]) if value.startswith("lin_") else math.nan
             except ValueError:
@@ -344,6 +349,8 @@ def algo_kwargs(hp: dict, n_actions: int) -> dict:
 def normalize_kwargs(hp: dict) -> dict | None:
     """``VecNormalize`` arguments of an rl-zoo3 entry, or None for no normalisation."""
     normalize = hp.get("normalize", False)
+    if normalize is None:  # YAML's null, which rl-zoo3 reads as false
+        return None
     if isinstance(normalize, str):
         normalize = parse_expression(normalize, "normalize")
     if isinstance(normalize, bool):

@@ -3,10 +3,10 @@
     python scripts/ship_agent.py runs/EVSRM-v1__ppo__0
 
 Copies ``best/best_model.zip`` with its ``vecnormalize.pkl``, ``env_kwargs.json`` and, for a
-residual agent, ``residual.json``, and writes
-``training.json``: the algorithm, the steps and wall time of the training, the step of the best
-validation (the model selection's, on the validation split), the domain randomisation and the
-command that trained it.
+residual agent, ``residual.json``, and writes ``training.json`` (with ``lagrangian.json``, the
+copper multiplier's history, and ``validation.jsonl``, every validation of the run): the
+algorithm, the steps and wall time of the training, the step of the best validation (the model
+selection's, on the validation split), the domain randomisation and the command that trained it.
 """
 
 from __future__ import annotations
@@ -31,8 +31,7 @@ def main(argv=None) -> int:
                     help="the shipped agent's folder (in the package)")
     args = ap.parse_args(argv)
     needed = [args.run / n for n in ("args.json", "final/timing.json", "eval/evaluations.npz",
-                                     "best/best_model.zip", "best/vecnormalize.pkl",
-                                     "best/env_kwargs.json")]
+                                     "best/best_model.zip", "best/env_kwargs.json")]
     missing = [str(p) for p in needed if not p.is_file()]
     if missing:  # checked before anything is copied: the shipped agent stays whole
         ap.error(f"run: {args.run} lacks {', '.join(missing)}")
@@ -46,8 +45,15 @@ def main(argv=None) -> int:
         command = command_line(Args(**saved["args"]))
     args.out.mkdir(parents=True, exist_ok=True)
     shutil.copy(args.run / "best" / "best_model.zip", args.out / "model.zip")
-    for name in ("vecnormalize.pkl", "env_kwargs.json"):
-        shutil.copy(args.run / "best" / name, args.out / name)
+    shutil.copy(args.run / "best" / "env_kwargs.json", args.out / "env_kwargs.json")
+    if (args.run / "best" / "vecnormalize.pkl").is_file():
+        shutil.copy(args.run / "best" / "vecnormalize.pkl", args.out / "vecnormalize.pkl")
+    else:  # a run without normalisation: no stale statistics may stay beside the model
+        (args.out / "vecnormalize.pkl").unlink(missing_ok=True)
+    for name, source in (("lagrangian.json", "final/lagrangian.json"),
+                         ("validation.jsonl", "eval/validation.jsonl")):  # the run's record
+        if (args.run / source).is_file():
+            shutil.copy(args.run / source, args.out / name)
     residual = Residual.load(args.run / "best")
     if residual is not None:
         residual.save(args.out)

@@ -474,6 +474,20 @@ def test_an_episode_cut_short_by_a_wrapper_is_refused():
                          lambda obs: np.zeros(2, dtype=np.float32), seed=0)
     assert record["v"].size == 20
 
+    class SkipTwo(gym.Wrapper):
+        def step(self, action):
+            out = self.env.step(action)
+            return out if out[2] or out[3] else self.env.step(action)
+
+    with pytest.raises(ValueError, match="stepped the env 20 times in 10 steps"):
+        run_episode(SkipTwo(gym.make("EVSRM-v1", scenario=SHORT)),
+                    lambda obs: np.zeros(2, dtype=np.float32), seed=0)
+    # a fault ends an episode early and is no wrapper's doing: over-speed at full current
+    fast = R.from_arrays([0.0, 5.0], [0.05, 0.05], name="slow_reference")
+    faulted = run_episode(gym.make("EVSRM-v1", scenario=fast, overspeed_factor=1.5),
+                          lambda obs: np.array([0.0, 1.0], dtype=np.float32), seed=0)
+    assert faulted["fault"] and faulted["v"].size < 1000
+
 
 def test_a_models_training_scenario_is_left_to_the_harness(tmp_path):
     import json
@@ -485,7 +499,7 @@ def test_a_models_training_scenario_is_left_to_the_harness(tmp_path):
     shutil.copytree(SHIPPED_AGENT.parent, folder)
     kwargs = json.loads((folder / "env_kwargs.json").read_text())
     (folder / "env_kwargs.json").write_text(json.dumps(
-        {**kwargs, "scenario": "random", "randomize": ["grade"]}))
+        {**kwargs, "scenario": "random", "randomize": ["grade"], "random_drive": 0.5}))
     assert find_model(folder).env_kwargs == kwargs
     (folder / "env_kwargs.json").write_text("{")
     with pytest.raises(ValueError, match="env_kwargs.json: not JSON"):

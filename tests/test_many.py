@@ -23,9 +23,12 @@ def _designs():
 
 
 def _same_tables(a, b) -> bool:
-    return all(np.array_equal(x, y) for part_a, part_b in zip(a, b, strict=True)
-               for x, y in zip(part_a, part_b, strict=True)
-               if isinstance(x, np.ndarray))
+    """Every array of two ControlTables equal (the sweeps', the selection's, the fingerprint)."""
+    parts = [(x, y) for x, y in zip(a, b, strict=True)]
+    arrays = [(u, v) for x, y in parts if not isinstance(x, np.ndarray)
+              for u, v in zip(x, y, strict=True)]
+    arrays += [(x, y) for x, y in parts if isinstance(x, np.ndarray)]
+    return all(np.array_equal(np.asarray(u), np.asarray(v)) for u, v in arrays)
 
 
 def test_a_design_sweep_gives_the_serial_tables_through_any_map():
@@ -52,8 +55,12 @@ def test_evaluations_give_the_serial_results_through_any_map():
         for mapper in (map, threads.map, processes.map):
             got = evaluate_many(jobs, map=mapper)
             for (m, recs), (m0, recs0) in zip(got, serial, strict=True):
-                assert m["rmse"] == m0["rmse"] and m["e_cu"] == m0["e_cu"]
-                assert all(np.array_equal(r["v"], r0["v"]) for r, r0 in zip(recs, recs0,
-                                                                            strict=True))
+                assert {k: v for k, v in m.items() if k != "t98"} == {
+                    k: v for k, v in m0.items() if k != "t98"} and m["t98"] == m0["t98"]
+                for r, r0 in zip(recs, recs0, strict=True):
+                    assert all(np.array_equal(r[k], r0[k]) for k in r0 if k not in (
+                        "fault", "scenario")) and r["fault"] == r0["fault"]
     with pytest.raises(ValueError, match="job 0"):
         evaluate_many([("lut",)])
+    with pytest.raises(ValueError, match="job 0: seeds"):
+        evaluate_many([("lut", SHORT, 3)])

@@ -76,8 +76,10 @@ def check_env(parser: argparse.ArgumentParser, flag: str, env_kwargs: dict, **fi
 
     clash = sorted(set(env_kwargs) & set(fixed))
     if clash:
-        parser.error(f"{flag}: {clash} are set by the command itself (use "
-                     f"{', '.join('--' + k.replace('_', '-') for k in clash)})")
+        own = [f"--{k.replace('_', '-')}" for k in clash
+               if any(a.dest == k for a in parser._actions)]
+        parser.error(f"{flag}: {clash} are set by the command itself"
+                     + (f" (use {', '.join(own)})" if own else ""))
     try:
         gym.make(ENV_ID, **fixed, **env_kwargs).close()
     except (TypeError, ValueError) as err:

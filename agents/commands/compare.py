@@ -141,7 +141,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
 
 def build_parser() -> argparse.ArgumentParser:
     ap = make_parser(__doc__)
-    ap.add_argument("--out", type=Path, default=None,
+    ap.add_argument("--out", type=Path, default=argparse.SUPPRESS,
                     help="output folder (default: results/ for the test split, whose record "
                          "the README shows; results/<split>/ for another)")
     ap.add_argument("--split", default="test", choices=sorted(set(SPLITS) - {"train"}),
@@ -164,7 +164,7 @@ def main(argv=None) -> int:
         if isinstance(policy, str):
             ap.error(f"--agent: {spec!r} is a baseline, not a saved model")
     split = SPLITS[args.split]
-    if args.out is None:
+    if getattr(args, "out", None) is None:  # no --out (its default is the split's folder)
         args.out = Path("results") if split.name == "test" else Path("results") / split.name
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
