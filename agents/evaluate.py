@@ -138,9 +138,10 @@ def _zoo_yaml(path: Path) -> dict:
 
 
 def env_arguments(kwargs, source: str) -> dict:
-    """``kwargs`` read from a model's files (``source`` names them) if every key is an argument
-    of the env (:class:`ev_srm_env.env.EVSRMEnv`); else ValueError naming the keys. A file that
-    passed e.g. ``max_episode_steps`` to ``gym.make`` would silently shorten every episode."""
+    """``kwargs`` read from a model's files (``source`` names them), less the
+    :data:`TRAINING_ONLY` ones, if every key is an argument of the env
+    (:class:`ev_srm_env.env.EVSRMEnv`); else ValueError naming the keys. A file that passed
+    e.g. ``max_episode_steps`` to ``gym.make`` would silently shorten every episode."""
     import inspect
 
     from ev_srm_env.env import EVSRMEnv
@@ -152,7 +153,7 @@ def env_arguments(kwargs, source: str) -> dict:
     if unknown:
         raise ValueError(f"{source}: {unknown} are not arguments of {ENV_ID} (its arguments: "
                          f"{', '.join(sorted(known))})")
-    return dict(kwargs)
+    return {k: v for k, v in kwargs.items() if k not in TRAINING_ONLY}
 
 
 def _zoo_config_dir(run: Path) -> Path | None:
@@ -192,8 +193,7 @@ def _zoo_files(model: Path, conf: Path, note: str) -> ModelFiles:
         raise ValueError(f"{conf}/args.yml: algo {algo!r} is not one of stable-baselines3's "
                          f"{sorted(ZOO_ALGOS)}")
     kwargs = env_arguments(kwargs, f"{conf}/args.yml, env_kwargs.yml")
-    return ModelFiles("rl-zoo3", model, stats if stats.is_file() else None,
-                      {k: v for k, v in kwargs.items() if k not in TRAINING_ONLY},
+    return ModelFiles("rl-zoo3", model, stats if stats.is_file() else None, kwargs,
                       ZOO_ALGOS.get(algo) if algo is not None else None, hp.get("env_wrapper"),
                       tuple(found), note)
 
@@ -246,7 +246,6 @@ def find_model(path: str | os.PathLike) -> ModelFiles:
                 kwargs = env_arguments(json.loads(kwargs_file.read_text()), str(kwargs_file))
             except json.JSONDecodeError as err:
                 raise ValueError(f"{kwargs_file}: not JSON ({err})") from None
-            kwargs = {k: v for k, v in kwargs.items() if k not in TRAINING_ONLY}
         return ModelFiles("ev-srm-env", path, stats if stats.is_file() else None, kwargs,
                           None, None, beside, note)
     zoo = _zoo_config_dir(path.parent)

@@ -134,6 +134,11 @@ class Args:
         "help": "where the correction acts: 'action' (θ_on and i_ref) or 'torque' (the base's "
                 "torque command, served by its tables)"})
 
+    @property
+    def randomization(self) -> tuple[str, ...]:
+        """The switches of ``randomize`` (a comma-separated string) as a tuple."""
+        return tuple(r for r in self.randomize.split(",") if r)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of :class:`Args`: one flag per field, its help and default in ``--help``."""
@@ -181,7 +186,7 @@ def parse_args(argv=None) -> Args:
         ap.error(f"--budget-reference: one of {', '.join(sorted(BASELINES))}, got "
                  f"{args.budget_reference!r}")
     args.budget_reference = reference_name
-    unknown = sorted(set(r for r in args.randomize.split(",") if r) - set(RANDOMIZE))
+    unknown = sorted(set(args.randomization) - set(RANDOMIZE))
     if unknown:
         ap.error(f"--randomize: unknown switches {unknown}; use {', '.join(RANDOMIZE)}")
     if args.residual:
@@ -226,7 +231,7 @@ def parse_args(argv=None) -> Args:
     if "random_drive" in env_kwargs:
         ap.error("--env-kwargs: random_drive is a training option: pass --random-drive")
     check_env(ap, "--env-kwargs", env_kwargs, scenario="random",
-              randomize=tuple(r for r in args.randomize.split(",") if r))
+              randomize=args.randomization)
     return args
 
 
@@ -395,7 +400,7 @@ def train(args: Args) -> Path:
                          not args.residual_alone) if args.residual else None)
     if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
         env_kwargs = residual.env_kwargs(env_kwargs)
-    randomize = tuple(r for r in args.randomize.split(",") if r)
+    randomize = args.randomization
     run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
     run.mkdir(parents=True, exist_ok=True)
 

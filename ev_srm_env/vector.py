@@ -128,7 +128,11 @@ class EVSRMBatch:
         ``reward``, ``terminated``, ``truncated`` and the ``info`` dict of arrays (rows of
         inactive vehicles hold their last values)."""
         active = np.asarray(active, dtype=bool)
-        a = self.check_actions(actions, active)
+        return self.advance(self.check_actions(actions, active), active)
+
+    def advance(self, a: np.ndarray, active: np.ndarray):
+        """:meth:`step` with actions ``a`` that :meth:`check_actions` returned for ``active`` (a
+        bool array): for a caller that checks them before doing anything else."""
         # the kernel reads schedule rows ep[E_STEP] and + 1 unchecked: refuse to step past the
         # end (a never-reset vehicle has E_MAX_STEPS = 0). A faulted one may step on: the
         # wrappers autoreset it.
@@ -210,9 +214,9 @@ class EVSRMVectorEnv(VectorEnv):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         resetting = self._autoreset.copy()
-        self.batch.check_actions(actions, ~resetting)  # before the resets: a refusal changes none
+        a = self.batch.check_actions(actions, ~resetting)  # before the resets: a refusal changes
         first_obs = {int(k): self.batch.reset_one(int(k))[0] for k in np.nonzero(resetting)[0]}
-        obs, reward, terminated, truncated, info = self.batch.step(actions, ~resetting)
+        obs, reward, terminated, truncated, info = self.batch.advance(a, ~resetting)  # none
         for k, o in first_obs.items():
             obs[k], reward[k], terminated[k], truncated[k] = o, 0.0, False, False
         self._autoreset = terminated | truncated
