@@ -13,6 +13,7 @@ nav:
   - The environment: env.md
   - The benchmark: benchmark.md
   - Training agents: training.md
+  - Scale-out on Ray: cluster.md
   - The paper reproduced: paper.md
   - The model: model.md
   - Performance: performance.md

@@ -311,11 +311,21 @@ class TwoDofPolicy(LookupTablePolicy):
     (v_ref(t + t_p) − v_ref(t))/t_p, read from the observation. A step in the reference thus
     asks for its acceleration t_p ahead, which the limits of the tables clip. ``preview`` blends
     the setpoint as in :class:`LookupTablePolicy`. Defaults (k_ff, preview, ω_n) were chosen on
-    the validation split (``python scripts/tune_baselines.py``, :data:`TUNED`)."""
+    the validation split (``python scripts/tune_baselines.py``, :data:`TUNED`).
+
+    ``horizon`` t_p (s) is the env's first preview time (``preview_s[0]``, see
+    :func:`ff_preview`), so the env must be made with the instance's :attr:`env_kwargs`."""
+
+    env_kwargs = dict(LookupTablePolicy.env_kwargs)  # and preview_s, set after TUNED below
+    """The env arguments of the tuned controller: θ_off, braking and the preview times."""
 
     def __init__(self, env, tables: ControlTables | None = None, omega_n: float | None = None,
-                 zeta: float = 1.0, preview: float | None = None, k_ff: float | None = None):
+                 zeta: float = 1.0, preview: float | None = None, k_ff: float | None = None,
+                 horizon: float | None = None):
         tuned = TUNED["lut_2dof"]
+        self.horizon = float(tuned["horizon"] if horizon is None else horizon)
+        self.env_kwargs = {**LookupTablePolicy.env_kwargs, "preview_s": ff_preview(self.horizon)}
+        _check_preview(type(self).__name__, env, self.horizon)
         super().__init__(env, tables, tuned["omega_n"] if omega_n is None else omega_n, zeta,
                          tuned["preview"] if preview is None else preview)
         k_ff = tuned["k_ff"] if k_ff is None else k_ff
@@ -336,11 +346,40 @@ class TwoDofPolicy(LookupTablePolicy):
         return out
 
 
-TUNED = {"lut_preview": {"omega_n": 15.0, "preview": 0.2},
-         "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.3},
-         "lut_ffp": {"omega_n": 60.0}}
+TUNED: dict[str, dict[str, float]] = {
+    "lut_preview": {"omega_n": 15.0, "preview": 0.2},
+    "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
+    "lut_ffp": {"omega_n": 25.0, "horizon": 0.03}}
 """The settings of the stronger classical baselines, chosen on the validation split by
-``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``)."""
+``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``). ``horizon`` (s) is the
+feed-forward's: the reference's slope is taken over it (:func:`ff_preview`)."""
+
+PREVIEW_S = (0.1, 0.2, 0.3)
+"""The env's default preview times (s), ``EVSRMEnv(preview_s=...)``."""
+
+
+def ff_preview(horizon: float) -> tuple[float, float, float]:
+    """The env's ``preview_s`` for a feed-forward of slope horizon ``horizon`` (s): the env's
+    feed-forward (:func:`ev_srm_env.kernels.control.feedforward_torque`) takes the reference's
+    slope over the first preview time, so ``horizon`` replaces it and the other two stay
+    :data:`PREVIEW_S`'s. The horizon trades the slope's lead against its smoothing: a speed loop
+    acting every 5 ms needs the acceleration of the next few periods, not the mean of the next
+    twenty (on the validation cycles 0.01 s leaves a quarter of 0.1 s's RMSE)."""
+    horizon = V.number("horizon", horizon, lo=0.0, lo_open=True, hi=PREVIEW_S[1], hi_open=True,
+                       unit="s")
+    return (horizon, *PREVIEW_S[1:])
+
+
+def _check_preview(name: str, env, horizon: float) -> None:
+    """ValueError unless ``env`` (or None) was made with the first preview time ``horizon``."""
+    if env is not None and abs(float(env.unwrapped.preview[0]) - horizon) > 1e-12:
+        raise ValueError(f"{name} with a feed-forward horizon of {horizon:g} s needs an env made "
+                         f"with preview_s={ff_preview(horizon)}, got preview_s="
+                         f"{tuple(env.unwrapped.preview.tolist())}")
+
+
+TwoDofPolicy.env_kwargs = {**LookupTablePolicy.env_kwargs,
+                           "preview_s": ff_preview(TUNED["lut_2dof"]["horizon"])}
 
 
 def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
@@ -364,22 +403,29 @@ class FeedforwardPPolicy:
     torque_kp=K_p)``), and the policy adds nothing. A classical controller (the 2-DOF one
     without its integrator), and the point a residual agent in that env starts from.
 
-    ``omega_n`` (rad/s) defaults to the one tuned on the validation split
-    (:data:`TUNED`); the env must be made with the instance's :attr:`env_kwargs` (``env=None``
-    skips the check, for the harness, which makes the env from them)."""
+    ``omega_n`` (rad/s) and the feed-forward's ``horizon`` (s, :func:`ff_preview`) default to
+    the ones tuned on the validation split (:data:`TUNED`); the env must be made with the
+    instance's :attr:`env_kwargs` (``env=None`` skips the check, for the harness, which makes
+    the env from them)."""
 
     env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True,
                   "action_mode": "torque", "torque_feedforward": True,
-                  "torque_kp": FFP_KP}
-    """The env arguments of the tuned controller (an instance's hold its own ``torque_kp``)."""
+                  "torque_kp": FFP_KP, "preview_s": ff_preview(TUNED["lut_ffp"]["horizon"])}
+    """The env arguments of the tuned controller (an instance's hold its own ``torque_kp`` and
+    ``preview_s``)."""
 
-    def __init__(self, env=None, omega_n: float | None = None):
-        self.omega_n = float(TUNED["lut_ffp"]["omega_n"] if omega_n is None else omega_n)
-        self.env_kwargs = {**type(self).env_kwargs, "torque_kp": ffp_gain(self.omega_n)}
+    def __init__(self, env=None, omega_n: float | None = None, horizon: float | None = None):
+        tuned = TUNED["lut_ffp"]
+        self.omega_n = float(tuned["omega_n"] if omega_n is None else omega_n)
+        self.horizon = float(tuned["horizon"] if horizon is None else horizon)
+        self.env_kwargs = {**type(self).env_kwargs, "torque_kp": ffp_gain(self.omega_n),
+                           "preview_s": ff_preview(self.horizon)}
         if env is None:
             return
         base = env.unwrapped
-        got = {k: getattr(base, {"theta_off_deg": "theta_off"}.get(k, k)) for k in self.env_kwargs}
+        names = {"theta_off_deg": "theta_off", "preview_s": "preview"}
+        got = {k: getattr(base, names.get(k, k)) for k in self.env_kwargs}
+        got["preview_s"] = tuple(got["preview_s"].tolist())
         if got != self.env_kwargs:
             raise ValueError(f"FeedforwardPPolicy needs an env with {self.env_kwargs}, got {got}")
 
@@ -414,15 +460,20 @@ def make_baseline(name: str, env=None, **setting):
     """The baseline ``name`` of :data:`BASELINES` with ``setting`` (e.g. ``omega_n=40``) for the
     harness. ``lut_ffp``'s gain is an env argument, so it is made without an env (the harness
     makes one from its :attr:`~FeedforwardPPolicy.env_kwargs`); the others read ``env`` (by
-    default the one :func:`agents.evaluate.make_env` makes for ``name``)."""
+    default, or when its preview times are not the ``lut_2dof`` setting's, the one
+    :func:`agents.evaluate.make_env` makes for ``name``)."""
     if name not in BASELINES:
         raise ValueError(f"unknown baseline {name!r}; use one of {sorted(BASELINES)}")
     if name == "lut_ffp":
         return FeedforwardPPolicy(None, **setting)
-    if env is None:
+    needs: dict[str, Any] = {}
+    if name == "lut_2dof":  # its feed-forward's horizon is the env's first preview time
+        needs["preview_s"] = ff_preview(setting.get("horizon", TUNED[name]["horizon"]))
+    if env is None or ("preview_s" in needs
+                       and tuple(env.unwrapped.preview.tolist()) != needs["preview_s"]):
         from agents.evaluate import make_env
 
-        env = make_env(name)
+        env = make_env(name, **needs)
     return BASELINES[name](env, **setting)
 
 

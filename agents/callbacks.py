@@ -36,9 +36,10 @@ from .evaluate import evaluate, evaluate_split
 if TYPE_CHECKING:
     from ev_srm_env.env import EVSRMEnv
 
-PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "preview_s", "random_drive")
+PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "random_drive")
 """Env arguments that shape the profiles and the plant, which a reference controller shares
-with the agent (its action interface stays its own)."""
+with the agent (its action interface and its preview times, which set a feed-forward's
+horizon, stay its own)."""
 
 
 FAULT_SCORE = 0.5
@@ -119,13 +120,15 @@ def benchmark_score(metrics: dict[str, dict], reference: dict[str, dict]) -> dic
 class ValidationCallback(BaseCallback):
     """Every ``eval_freq`` calls, score the model on ``split`` (:func:`benchmark_score`
     against ``reference``) and keep the best in ``best_path`` (``save_best(folder)`` writes
-    what goes beside it). Logs to ``log_path`` (``evaluations.npz``: timesteps and the negated
-    score as ``results``, as SB3's EvalCallback; ``validation.jsonl``: the details)."""
+    what goes beside it); ``on_result(result)``, if given, is told of each. Logs to
+    ``log_path`` (``evaluations.npz``: timesteps and the negated score as ``results``, as SB3's
+    EvalCallback; ``validation.jsonl``: the details)."""
 
     def __init__(self, env_kwargs: dict, reference: dict, eval_freq: int, best_path: Path,
                  log_path: Path, save_best, normalizer=None, split: Split = VALIDATION,
-                 controller=None, verbose: int = 0):
+                 controller=None, verbose: int = 0, on_result=None):
         super().__init__(verbose)
+        self.on_result = on_result
         self.env_kwargs, self.reference, self.eval_freq = env_kwargs, reference, eval_freq
         self.controller = controller
         self.best_path, self.log_path, self.save_best = Path(best_path), Path(log_path), save_best
@@ -161,6 +164,8 @@ class ValidationCallback(BaseCallback):
             print(f"validation at {result['timesteps']}: score {result['score']:.3f} "
                   f"(best {self.best:.3f}), goal {'met' if result['goal'] else 'missed'}",
                   flush=True)
+        if self.on_result is not None:
+            self.on_result(result)
         return result
 
 

@@ -24,7 +24,8 @@ reward weight holds the training's mean (i_rms/i_max)² at that fraction of
 ``--budget-reference``'s (:class:`agents.callbacks.CopperLagrangian`).
 ``--residual lut`` trains a correction of the paper's look-up-table controller instead of an
 agent acting alone (``agents/residual.py``), in an env with the controller's arguments
-(``braking=True``) under ``--env-kwargs``. Writes, under ``runs/EVSRM-v1__<algo>__<seed>/``:
+(``braking=True``) under ``--env-kwargs``. Writes, under a new run folder
+``runs/EVSRM-v1__<algo>__<seed>/`` (``_2``, ``_3``, … when it exists; ``--run-id`` names it):
 
 * ``best/best_model.zip``, with ``vecnormalize.pkl`` and ``env_kwargs.json`` beside it (and
   ``residual.json`` for a residual agent, ``--residual``): the best on the validation split;
@@ -36,8 +37,12 @@ agent acting alone (``agents/residual.py``), in an env with the controller's arg
   ``eval/evaluations.npz`` (the negated scores) and ``eval/validation.jsonl`` (their details);
 * ``checkpoints/`` (with their normalisation statistics, and the run's ``env_kwargs.json`` and
   ``residual.json``);
-* ``tb/``: TensorBoard logs (``tensorboard --logdir runs``);
+* ``tb/``: TensorBoard logs (``tensorboard --logdir runs``; none with ``--no-tensorboard``);
 * ``args.json``: the arguments and hyperparameters of the run.
+
+From Python, :func:`train` is the same (``train({"algo": "ppo", "timesteps": 4096},
+report=print)`` tells of each validation and returns the run's figures): Ray Tune's trials call
+it (``ev-srm-tune``, :mod:`agents.commands.tune`).
 
 ``ev-srm-evaluate runs/EVSRM-v1__ppo__0`` drives the run's best model (else its final one) on
 a scenario; ``ev-srm-compare --agent runs/EVSRM-v1__ppo__0 --split validation`` compares it
@@ -48,14 +53,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import inspect
 import json
 import math
 import shlex
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 from agents.commands.common import (
     check_env,
@@ -110,7 +117,15 @@ class Args:
         "help": "stop after this many minutes of training (0: no limit)"})
     threads: int = field(default=1, metadata={
         "help": "torch threads (1 is faster than 2 on a 2-core machine)"})
+    numba_threads: int = field(default=0, metadata={
+        "help": "numba threads of the batched env (0: numba's default, every core; 1 for a "
+                "1-CPU trial)"})
     out: str = field(default="runs", metadata={"help": "folder of the runs"})
+    run_id: str = field(default="", metadata={
+        "help": "the run folder's name under --out, which must not exist yet ('': "
+                "EVSRM-v1__<algo>__<seed>, or the first of its _2, _3, … that is free)"})
+    tensorboard: bool = field(default=True, metadata={
+        "help": "write TensorBoard logs (the run's tb/; needs the tensorboard package)"})
     batched: bool = field(default=True, metadata={
         "help": "with n_envs > 1, step all training envs in one compiled call (EVSRMVecEnv)"})
     parallel: bool = field(default=True, metadata={
@@ -159,7 +174,48 @@ def parse_args(argv=None) -> Args:
     """The arguments of ``argv``, checked before any work: a bad one ends in one argparse error
     line naming it (exit status 2)."""
     ap = build_parser()
-    args = Args(**vars(ap.parse_args(argv)))
+    return _check(ap, Args(**vars(ap.parse_args(argv))))
+
+
+def check_args(config: Args | Mapping[str, Any]) -> Args:
+    """``config`` (an :class:`Args`, or a mapping of some of its fields over the defaults:
+    ``hyperparams`` and ``env_kwargs`` may be dicts) checked as :func:`parse_args` checks the
+    command line; ValueError naming the flag of the first bad one."""
+    if isinstance(config, Args):
+        args = dataclasses.replace(config)
+    elif isinstance(config, Mapping):
+        names = {f.name for f in dataclasses.fields(Args)}
+        unknown = sorted(set(config) - names)
+        if unknown:
+            raise ValueError(f"train: {unknown} are no fields of agents.train.Args "
+                             f"({', '.join(sorted(names))})")
+        values: dict[str, Any] = {
+            k: json.dumps(v) if k in ("hyperparams", "env_kwargs") and isinstance(v, dict)
+            else v for k, v in config.items()}
+        args = Args(**values)
+    else:
+        raise TypeError(f"train: config must be an Args or a mapping, got "
+                        f"{type(config).__name__}")
+    for f in dataclasses.fields(Args):
+        value, kind = getattr(args, f.name), {"int": int, "str": str, "float": float,
+                                              "bool": bool}[str(f.type)]
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            setattr(args, f.name, float(value))
+        elif not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ValueError(f"--{f.name.replace('_', '-')}: {kind.__name__} expected, got "
+                             f"{type(value).__name__} {value!r}")
+    ap = build_parser()
+
+    def error(message: str):
+        raise ValueError(message)
+
+    ap.error = error  # type: ignore[method-assign]
+    return _check(ap, args)
+
+
+def _check(ap: argparse.ArgumentParser, args: Args) -> Args:
+    """``args`` checked, with the algorithm's and the budget reference's names made canonical;
+    a bad one is ``ap.error``'s (naming its flag)."""
     args.algo = args.algo.lower()
     if args.algo not in ALGOS:
         ap.error(f"--algo: one of {', '.join(ALGOS)}, got {args.algo!r}")
@@ -175,6 +231,20 @@ def parse_args(argv=None) -> Args:
             ap.error(f"{flag}: must be ≥ 0, got {value}")
     if args.threads < 1 or args.checkpoint_freq < 1:
         ap.error("--threads and --checkpoint-freq: must be ≥ 1")
+    import numba
+
+    most = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009  (set at import)
+    if not 0 <= args.numba_threads <= most:
+        ap.error(f"--numba-threads: in [0, {most}] (numba's "
+                 f"NUMBA_NUM_THREADS), got {args.numba_threads}")
+    if args.run_id and (Path(args.run_id).name != args.run_id or args.run_id in (".", "..")):
+        ap.error(f"--run-id: a folder name, not a path, got {args.run_id!r}")
+    if args.run_id and (Path(args.out) / args.run_id).exists():
+        ap.error(f"--run-id: {Path(args.out) / args.run_id} exists; a run never overwrites "
+                 f"another (choose another --run-id or --out)")
+    if args.tensorboard and importlib.util.find_spec("tensorboard") is None:
+        ap.error("--tensorboard: the tensorboard package is not installed (pip install "
+                 "tensorboard, or pass --no-tensorboard)")
     if args.copper_budget < 0:
         ap.error(f"--copper-budget: must be ≥ 0, got {args.copper_budget}")
     if args.lagrange_lr <= 0:
@@ -233,6 +303,31 @@ def parse_args(argv=None) -> Args:
     check_env(ap, "--env-kwargs", env_kwargs, scenario="random",
               randomize=args.randomization)
     return args
+
+
+def claim_run_folder(args: Args) -> Path:
+    """Creates the run folder and returns it: ``<out>/<run_id>``, or with no ``run_id``
+    ``<out>/EVSRM-v1__<algo>__<seed>`` or the first free one of its ``_2``, ``_3``, … The
+    folder is made with ``exist_ok=False``, so concurrent runs (Ray Tune trials) never share
+    one and no run overwrites another."""
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.run_id:
+        try:
+            (out / args.run_id).mkdir()
+        except FileExistsError:
+            raise ValueError(f"--run-id: {out / args.run_id} exists; a run never overwrites "
+                             f"another") from None
+        return out / args.run_id
+    stem = f"{ENV_ID}__{args.algo}__{args.seed}"
+    for n in range(1, 10_000):
+        run = out / (stem if n == 1 else f"{stem}_{n}")
+        try:
+            run.mkdir()
+            return run
+        except FileExistsError:
+            continue
+    raise ValueError(f"--out: {out} holds 9,999 runs named {stem}; choose --run-id")
 
 
 def command_line(args: Args) -> str:
@@ -366,10 +461,38 @@ def normalize_kwargs(hp: dict) -> dict | None:
     return dict(normalize)
 
 
-def train(args: Args) -> Path:
-    """Trains as ``args`` says (checked by :func:`parse_args`) and returns the run folder
-    (``<args.out>/EVSRM-v1__<algo>__<seed>``, laid out as the module docstring says)."""
+Report = Callable[[dict[str, Any]], Any]
+"""``report(metrics)``: told of each validation (e.g. ``ray.tune.report``)."""
+
+
+def train(config: Args | Mapping[str, Any], report: Report | None = None,
+          reference: dict[str, dict] | None = None) -> dict[str, Any]:
+    """Trains as ``config`` says (an :class:`Args`, or a mapping of its fields over the
+    defaults, checked by :func:`check_args`) in a new run folder (:func:`claim_run_folder`,
+    laid out as the module docstring says). After each validation ``report`` (if given) gets
+    ``{"timesteps", "score", "best_score", "faults", "goal", "minutes", "run"}`` (the score:
+    :func:`agents.callbacks.benchmark_score`'s, lower is better). ``reference``: the best
+    classical controller per validation scenario (:func:`agents.callbacks.best_classical` for
+    this config's env arguments), when the caller has it already, e.g. for many trials.
+
+    Returns ``{"run": folder, "run_id": its name, "timesteps", "seconds", "best_score",
+    "best_at_step", "validations": [(timesteps, score), …]}``. A run that fails before it
+    has written anything leaves no folder behind."""
+    args = check_args(config)
+    run = claim_run_folder(args)
+    try:
+        return _train(args, run, report, reference)
+    except BaseException:
+        if not any(run.iterdir()):
+            run.rmdir()
+        raise
+
+
+def _train(args: Args, run: Path, report: Report | None,
+           reference: dict[str, dict] | None) -> dict[str, Any]:
+    """:func:`train`'s body, in the run folder ``run``."""
     import gymnasium as gym
+    import numpy as np
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
@@ -388,6 +511,10 @@ def train(args: Args) -> Path:
     from agents.vec_env import EVSRMVecEnv, ResidualVecEnv
 
     torch.set_num_threads(args.threads)
+    if args.numba_threads:
+        import numba
+
+        numba.set_num_threads(args.numba_threads)
     conf_file = Path(args.conf_file) if args.conf_file else HYPERPARAMS / f"{args.algo}.yml"
     hp = {**load_hyperparams(conf_file), **parse_kwargs(args.hyperparams)}
     timesteps = int(args.timesteps or hp["n_timesteps"])
@@ -401,8 +528,6 @@ def train(args: Args) -> Path:
     if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
         env_kwargs = residual.env_kwargs(env_kwargs)
     randomize = args.randomization
-    run = Path(args.out) / f"{ENV_ID}__{args.algo}__{args.seed}"
-    run.mkdir(parents=True, exist_ok=True)
 
     train_kwargs = {"scenario": "random", "randomize": randomize,
                     "random_drive": args.random_drive, **env_kwargs}
@@ -421,7 +546,7 @@ def train(args: Args) -> Path:
 
     cls = getattr(sb3, args.algo.upper())
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=args.seed, device="cpu", verbose=0,
-                tensorboard_log=str(run / "tb"),
+                tensorboard_log=str(run / "tb") if args.tensorboard else None,
                 **algo_kwargs(hp, cast(gym.spaces.Box, venv.action_space).shape[0]))
 
     def save_beside(folder: Path, statistics: bool = True) -> None:
@@ -453,18 +578,29 @@ def train(args: Args) -> Path:
               f"{cost:.4g} = {lagrangian.budget:.4g} per step", flush=True)
     import ev_srm_env.splits as splits  # read at run time: the validation split only
 
-    bar = progress(len(CLASSICAL) * split_episodes(splits.VALIDATION),
-                   "validation reference (classical controllers)",
-                   args.quiet or not args.progress_bar)
-    reference = best_classical(splits.VALIDATION, env_kwargs, progress=bar)
-    bar.close()
+    if reference is None:
+        bar = progress(len(CLASSICAL) * split_episodes(splits.VALIDATION),
+                       "validation reference (classical controllers)",
+                       args.quiet or not args.progress_bar)
+        reference = best_classical(splits.VALIDATION, env_kwargs, progress=bar)
+        bar.close()
+    elif sorted(reference) != sorted(s for s, _, _ in splits.VALIDATION.jobs()):
+        raise ValueError(f"train: reference names {sorted(reference)}, not the validation "
+                         f"split's scenarios")
+
+    def told(result: dict) -> None:
+        if report is not None:
+            report({"timesteps": result["timesteps"], "score": result["score"],
+                    "best_score": validation.best, "faults": result["faults"],
+                    "goal": result["goal"], "minutes": (time.perf_counter() - t0) / 60,
+                    "run": str(run)})
     (run / "validation_reference.json").write_text(json.dumps(reference, indent=2))
     validation = ValidationCallback(
         env_kwargs, reference, max(args.eval_freq // n_envs, 1), run / "best", run / "eval",
         save_best=save_beside, normalizer=venv if isinstance(venv, VecNormalize) else None,
         split=splits.VALIDATION,
         controller=(ResidualController(residual, gym.make(ENV_ID, **env_kwargs).unwrapped)
-                    if residual is not None else None), verbose=1)
+                    if residual is not None else None), verbose=1, on_result=told)
     callbacks.append(validation)
     callbacks += [
         CheckpointCallback(save_freq=max(args.checkpoint_freq // n_envs, 1),
@@ -495,7 +631,11 @@ def train(args: Args) -> Path:
     (run / "final" / "timing.json").write_text(json.dumps({"timesteps": done,
                                                            "seconds": round(elapsed, 1)}))
     print(f"{done} steps in {elapsed:.0f} s ({done / elapsed:.0f} steps/s); wrote {run}")
-    return run
+    scores = [-r for r in validation.results]
+    best = int(np.argmin(scores))
+    return {"run": run, "run_id": run.name, "timesteps": done, "seconds": round(elapsed, 1),
+            "best_score": scores[best], "best_at_step": validation.timesteps[best],
+            "validations": list(zip(validation.timesteps, scores, strict=True))}
 
 
 def main(argv=None) -> int:

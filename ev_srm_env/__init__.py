@@ -15,6 +15,7 @@ from gymnasium.envs.registration import register, registry
 from .magnetics import MagneticTables, tables_from_file, tables_from_motor
 from .params import PRESETS, PlantParams, get_preset, paper_1hp_8_6
 from .plant import PeriodResult, Plant
+from .warmup import warmup
 
 __version__ = "0.1.0"
 
@@ -37,4 +38,5 @@ __all__ = [
     "paper_1hp_8_6",
     "tables_from_file",
     "tables_from_motor",
+    "warmup",
 ]

@@ -14,7 +14,7 @@ stamp=".venv/.ev_srm_env-installed"
 want="$(cat pyproject.toml scripts/_setup.sh | sha256sum | cut -d' ' -f1) $torch_spec"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   python -m pip install --disable-pip-version-check -q "$torch_spec"
-  python -m pip install --disable-pip-version-check -q -e ".[train,plot,video,dev,docs]"
+  python -m pip install --disable-pip-version-check -q -e ".[train,plot,video,dev,docs,ray]"
   echo "$want" > "$stamp"
 fi
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from agents.baselines import FixedAnglePolicy, LookupTablePolicy
-from agents.evaluate import episode_metrics, make_env, make_policy, run_episode
+from agents.evaluate import episode_metrics, evaluate, make_env, make_policy, run_episode
 from ev_srm_env import Plant
 from ev_srm_env.reference import from_arrays
 from ev_srm_env.steady_state import (
@@ -234,3 +234,31 @@ def test_tuned_settings_are_the_tuning_records_choice():
         for key, value in setting.items():  # not at the grid's upper edge
             assert value < max(GRID[name][key]) or key != "omega_n", (name, key)
     assert choose([("x", {"a": 1.0}, 0.5, 1.01, 0)], "x", 0) is None  # over the copper
+
+
+@pytest.mark.slow
+def test_a_short_feed_forward_horizon_cuts_the_cycle_error_to_a_quarter():
+    """ff_preview's docstring: on ECE-15 the feed-forward + P controller's speed RMSE with the
+    reference's slope over 0.01 s is about a quarter of the one over 0.1 s (0.43 against 1.70
+    mm/s at ω_n = 60 rad/s), at about the same copper loss."""
+    from agents.baselines import make_baseline
+
+    (short, _), (long, _) = (evaluate(make_baseline("lut_ffp", omega_n=60.0, horizon=h),
+                                      "ece15") for h in (0.01, 0.1))
+    assert short["rmse"] == pytest.approx(0.25 * long["rmse"], rel=0.15)
+    assert short["e_cu"] == pytest.approx(long["e_cu"], rel=0.03)
+
+
+def test_the_feed_forward_horizon_is_the_envs_first_preview_time():
+    from agents.baselines import TUNED, TwoDofPolicy, ff_preview, make_baseline
+
+    assert ff_preview(0.03) == (0.03, 0.2, 0.3)
+    for bad in (0.0, 0.2, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="horizon"):
+            ff_preview(bad)
+    policy = make_baseline("lut_2dof", make_env("lut"), horizon=0.03)  # makes its own env
+    assert policy.env.preview.tolist() == [0.03, 0.2, 0.3]
+    assert policy.env_kwargs["preview_s"] == (0.03, 0.2, 0.3)
+    assert TwoDofPolicy.env_kwargs["preview_s"] == ff_preview(TUNED["lut_2dof"]["horizon"])
+    with pytest.raises(ValueError, match="preview_s=\\(0.03, 0.2, 0.3\\)"):
+        TwoDofPolicy(make_env("lut"), horizon=0.03)

@@ -11,12 +11,22 @@ import pytest
 
 import agents.train
 import ev_srm_env.splits as splits
-from agents.commands import build_lut, common, compare, evaluate, reproduce, tune_baselines
+from agents.commands import (
+    build_lut,
+    common,
+    compare,
+    evaluate,
+    reproduce,
+    sweep,
+    tune,
+    tune_baselines,
+)
 from ev_srm_env.splits import Split
 
 COMMANDS = {"ev-srm-train": agents.train, "ev-srm-evaluate": evaluate,
             "ev-srm-compare": compare, "ev-srm-reproduce": reproduce,
-            "ev-srm-build-lut": build_lut, "ev-srm-tune-baselines": tune_baselines}
+            "ev-srm-build-lut": build_lut, "ev-srm-tune-baselines": tune_baselines,
+            "ev-srm-tune": tune, "ev-srm-sweep": sweep}
 
 
 def _exit(module, argv, capsys) -> tuple[int, str, str]:
@@ -32,7 +42,8 @@ def _exit(module, argv, capsys) -> tuple[int, str, str]:
 @pytest.mark.parametrize("module, default", [
     (agents.train, "(default: sac)"), (evaluate, "(default: ['paper_cycle'])"),
     (compare, "(default: test)"), (reproduce, "(default: [0, 1, 2])"),
-    (build_lut, "(default: results/lut.png)"), (tune_baselines, "(default: results)")])
+    (build_lut, "(default: results/lut.png)"), (tune_baselines, "(default: results)"),
+    (tune, "(default: results/tune)"), (sweep, "(default: local)")])
 def test_help_shows_the_defaults(module, default, capsys):
     status, out, _ = _exit(module, ["--help"], capsys)
     assert status == 0 and default in " ".join(out.split())
@@ -64,6 +75,19 @@ def test_help_shows_the_defaults(module, default, capsys):
     (evaluate, ["--env-kwargs", '{"scenario": "udds"}'], ["--env-kwargs", "--scenario"]),
     (agents.train, ["--timesteps", "-5"], ["--timesteps", "≥ 0"]),
     (agents.train, ["--budget-reference", "pid"], ["--budget-reference", "lut_2dof"]),
+    (agents.train, ["--run-id", "a/b"], ["--run-id", "a folder name"]),
+    (agents.train, ["--numba-threads", "-1"], ["--numba-threads"]),
+    (compare, ["--executor", "dask"], ["--executor", "local, ray or ray:ADDRESS"]),
+    (sweep, ["--vary", "motor.wheels=1,2"], ["--vary", "'wheels'", "r_s"]),
+    (sweep, ["--vary", "motor.r_s=1,-2"], ["--vary", "> 0"]),
+    (sweep, ["--vary", "rotor.r_s=1"], ["--vary", "'rotor'", "motor"]),
+    (sweep, [], ["--vary", "at least one"]),
+    (sweep, ["--vary", "motor.r_s=1", "--executor", "ray:"], ["--executor"]),
+    (sweep, ["--vary", "motor.r_s=1", "--cpus", "2"], ["--cpus", "local Ray only"]),
+    (tune, ["--samples", "0"], ["--samples", "≥ 1"]),
+    (tune, ["--train", '{"run_id": "x"}'], ["--train", "'run_id'"]),
+    (tune, ["--train", '{"timestep": 5}'], ["--train", "no fields"]),
+    (tune, ["--cpus", "2", "--address", "auto"], ["--cpus", "local Ray only"]),
 ])
 def test_a_bad_argument_is_one_error_line_naming_it(module, argv, words, capsys, tmp_path,
                                                       monkeypatch):

@@ -129,7 +129,8 @@ def test_v1_observes_the_reference_acceleration_and_the_error_integral(params, t
         assert obs[11] == pytest.approx(slope, abs=1e-6), t
     assert obs[14:].tolist() == pytest.approx(env.physical_to_action(-5.0, 0.0).tolist())
     # t_ff is the 2-DOF controller's feed-forward at k_ff = 1, in units of T_scale
-    ff = TwoDofPolicy(make_env("lut_2dof", scenario), k_ff=1.0, preview=0.0)
+    ff = TwoDofPolicy(make_env("lut_2dof", scenario, preview_s=(0.1, 0.2, 0.3)), k_ff=1.0,
+                      preview=0.0, horizon=0.1)  # the env's default preview times
     assert obs[13] * env.t_scale == pytest.approx(float(ff.feedforward(obs[None])[0]), rel=1e-5)
 
 
@@ -161,8 +162,8 @@ def test_the_feed_forward_carries_the_cruise_torque():
 
 
 def test_the_feed_forward_asks_for_the_inertia_torque_of_a_ramp():
-    env = make_env("lut_2dof", "paper_cycle")
-    policy = TwoDofPolicy(env, k_ff=1.0)
+    env = make_env("lut_2dof", "paper_cycle", preview_s=(0.1, 0.2, 0.3))
+    policy = TwoDofPolicy(env, k_ff=1.0, horizon=0.1)
     base = env.unwrapped
     obs = np.zeros((2, len(base.obs_fields)))
     obs[:, 1] = 0.3 / base.v_scale
@@ -321,7 +322,9 @@ def test_the_feed_forward_p_controller_is_the_torque_interfaces_base(params, tab
         ffp_gain(-1.0)
     env = EVSRMEnv(params=params, tables=tables, **FeedforwardPPolicy.env_kwargs)
     with pytest.raises(ValueError, match="FeedforwardPPolicy needs an env"):
-        FeedforwardPPolicy(env, omega_n=25.0)  # its gain is the env's
+        FeedforwardPPolicy(env, omega_n=40.0)  # its gain is the env's
+    with pytest.raises(ValueError, match="FeedforwardPPolicy needs an env"):
+        FeedforwardPPolicy(env, horizon=0.1)  # and so is its feed-forward's horizon
     policy = FeedforwardPPolicy(env)
     action, _ = policy.predict(np.zeros((3, 15)))
     assert action.shape == (3, 1) and not action.any()

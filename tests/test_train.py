@@ -53,8 +53,10 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, monkeypatch, algo, ex
     args = train.parse_args(["--algo", algo, "--timesteps", "2048", "--eval-freq", "1024",
                              "--out", str(tmp_path), "--env-kwargs", '{"episode_s": 2.0}',
                              "--no-progress-bar", *extra])
-    run = train.train(args)
-    assert run.name == f"EVSRM-v1__{algo}__0"
+    result = train.train(args)
+    run = result["run"]
+    assert run.name == result["run_id"] == f"EVSRM-v1__{algo}__0"
+    assert result["timesteps"] == 2048 and result["validations"][0][0] == 1024
     saved = json.loads((run / "args.json").read_text())
     assert saved["timesteps"] == 2048 and saved["args"]["algo"] == algo
     evals = np.load(run / "eval" / "evaluations.npz")
@@ -122,3 +124,44 @@ def test_rl_zoo_linear_schedules_fall_from_their_start_to_zero():
     assert kwargs["learning_rate"](0.25) == pytest.approx(7.5e-5)
     with pytest.raises(ValueError, match="learning_rate"):
         train.algo_kwargs({"learning_rate": "exp_3e-4"}, 2)
+
+
+@pytest.mark.slow
+def test_train_is_a_function_that_reports_each_validation_in_a_run_folder_of_its_own(
+        tmp_path, monkeypatch):
+    """agents.train.train(config, report): a mapping of Args' fields (dicts for the JSON ones),
+    report told after each validation with the score the run's records hold, and a second run
+    of the same seed in a new folder (_2), never over the first."""
+    monkeypatch.setattr(splits, "VALIDATION", SMALL_VALIDATION)
+    told = []
+    config = {"algo": "ppo", "timesteps": 1024, "eval_freq": 512, "n_envs": 2,
+              "out": str(tmp_path), "env_kwargs": {"episode_s": 1.0}, "progress_bar": False,
+              "hyperparams": {"n_steps": 256, "batch_size": 256, "n_epochs": 1},
+              "tensorboard": False, "numba_threads": 1, "parallel": False}
+    first = agents.train.train(config, report=told.append)
+    assert [m["timesteps"] for m in told] == [512, 1024]
+    assert [(m["timesteps"], m["score"]) for m in told] == first["validations"]
+    assert told[-1]["best_score"] == first["best_score"] == min(m["score"] for m in told)
+    assert not (first["run"] / "tb").exists()  # no TensorBoard
+    lines = (first["run"] / "eval" / "validation.jsonl").read_text().splitlines()
+    assert [json.loads(line)["score"] for line in lines] == [m["score"] for m in told]
+    reference = json.loads((first["run"] / "validation_reference.json").read_text())
+    second = agents.train.train(config, reference=reference)
+    assert second["run"] == tmp_path / "EVSRM-v1__ppo__0_2"
+    assert second["validations"] == first["validations"]  # the same seed, the same run
+    with pytest.raises(ValueError, match="--run-id: .* exists"):
+        agents.train.train({**config, "run_id": "EVSRM-v1__ppo__0"})
+
+
+@pytest.mark.parametrize("config, message", [
+    ({"algo": "ppo", "timestep": 5}, "no fields of agents.train.Args"),
+    ({"timesteps": "5"}, "--timesteps: int expected"),
+    ({"tensorboard": 1}, "--tensorboard: bool expected"),
+    ({"run_id": "a/b"}, "--run-id: a folder name"),
+    ({"numba_threads": 10_000}, "--numba-threads"),
+    ({"algo": "dqn"}, "--algo"),
+    ({"env_kwargs": {"control_dt": -1}}, "--env-kwargs"),
+])
+def test_a_bad_config_is_refused_naming_the_field(config, message):
+    with pytest.raises(ValueError, match=message):
+        agents.train.check_args(config)

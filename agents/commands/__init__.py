@@ -10,6 +10,8 @@ command                   module                                      shim
 ``ev-srm-reproduce``      :mod:`agents.commands.reproduce`            ``scripts/reproduce_paper.py``
 ``ev-srm-build-lut``      :mod:`agents.commands.build_lut`            ``scripts/build_lut.py``
 ``ev-srm-tune-baselines`` :mod:`agents.commands.tune_baselines`       ``scripts/tune_baselines.py``
+``ev-srm-tune``           :mod:`agents.commands.tune`                 ``scripts/tune.py``
+``ev-srm-sweep``          :mod:`agents.commands.sweep`                ``scripts/sweep.py``
 ========================  ==========================================  ===========================
 
 They share :mod:`agents.commands.common`: argument checks that end in a one-line argparse error

@@ -31,7 +31,7 @@ import numpy as np
 
 from agents.baselines import CLASSICAL, TUNED, make_baseline
 from agents.commands.common import add_quiet, make_parser, policy_arg, progress
-from agents.evaluate import evaluate_split, make_env, split_episodes, write_table
+from agents.evaluate import evaluate_many, evaluate_split, make_env, split_episodes, write_table
 from ev_srm_env.splits import SPLITS
 
 LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT (paper)",
@@ -152,13 +152,28 @@ def build_parser() -> argparse.ArgumentParser:
                          "'agent'); the goal table is the first's")
     ap.add_argument("--pareto", action="store_true", help="also sweep the classical "
                     "controllers' settings and draw the Pareto figure (a few minutes)")
+    ap.add_argument("--executor", default="local", help="where the evaluations run: local, "
+                    "ray (a local Ray on 127.0.0.1) or ray:ADDRESS (a cluster; "
+                    "agents.distributed); the Pareto sweep runs here")
     add_quiet(ap)
     return ap
+
+
+def _ticked(result, bar, episodes: int):
+    """``result``, after telling ``bar`` of ``episodes`` more."""
+    bar.update(episodes)
+    return result
 
 
 def main(argv=None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    from agents.distributed import executor, parse_executor
+
+    try:
+        parse_executor(args.executor)
+    except ValueError as err:
+        ap.error(f"--executor: {err}")
     agents = [(spec, policy_arg(ap, "--agent", spec)) for spec in args.agent or ["agent"]]
     for spec, policy in agents:
         if isinstance(policy, str):
@@ -168,21 +183,30 @@ def main(argv=None) -> int:
         args.out = Path("results") if split.name == "test" else Path("results") / split.name
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = {}
-    bar = progress((len(CLASSICAL) + len(agents)) * split_episodes(split),
-                   f"{split.name} split", args.quiet)
-    for name in CLASSICAL:
-        bar.set_description(f"{name} on the {split.name} split")
-        results[name] = evaluate_split(name, split, progress=bar)
+    specs: dict[str, str] = {name: name for name in CLASSICAL}
     labels = {}
     for n, (_, policy) in enumerate(agents):
         path = policy.files.model
         label = "agent" if n == 0 else f"agent {n + 1} ({path.parent.name})"
         print(f"{label}: {policy.source}", flush=True)
-        bar.set_description(f"{label} on the {split.name} split")
-        results[label] = evaluate_split(policy, split, progress=bar)
-        labels[label] = path
+        specs[label], labels[label] = str(path), path  # each job loads its own copy
+    jobs = [(spec, scenario, seeds, kwargs) for spec in specs.values()
+            for scenario, seeds, kwargs in split.jobs()]
+    bar = progress(len(specs) * split_episodes(split), f"{split.name} split", args.quiet)
+    with executor(args.executor) as mapper:
+        def mapped(fn, items):
+            """The executor's map, with the bar told of each job's episodes."""
+            items = list(items)
+            if mapper is not map:
+                done = mapper(fn, items)
+                bar.update(sum(len(job[2]) for job in items))
+                return done
+            return [_ticked(fn(job), bar, len(job[2])) for job in items]
+
+        done = iter(evaluate_many(jobs, map=mapped))
     bar.close()
+    results = {label: {scenario: next(done) for scenario, _, _ in split.jobs()}
+               for label in specs}
     rows = [(LABELS.get(name, name), scenario, res[scenario][0])
             for name, res in results.items() for scenario in res]
     write_table(rows, args.out / "agent_metrics.md", args.out / "agent_metrics.csv")

@@ -4,7 +4,8 @@
                                     # (python scripts/tune_baselines.py is the same command)
 
 Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
-``lut_2dof`` (feed-forward gain k_ff, w, ω_n) and ``lut_ffp`` (ω_n, which sets its K_p) through
+``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon) and ``lut_ffp`` (ω_n,
+which sets its K_p, and the horizon) through
 the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
 look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
 the validation scenarios; a setting that spends more copper than the LUT on average, or faults
@@ -30,13 +31,15 @@ from agents.evaluate import evaluate_split, make_env, split_episodes
 from ev_srm_env.splits import VALIDATION
 
 GRID: dict[str, dict[str, tuple[float, ...]]] = {
+    "lut_ffp": {"omega_n": (15.0, 20.0, 25.0, 40.0, 60.0, 80.0, 100.0),
+                "horizon": (0.005, 0.01, 0.02, 0.03, 0.05, 0.1)},
+    "lut_2dof": {"omega_n": (15.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
+                 "k_ff": (1.0, 1.3), "horizon": (0.01, 0.03, 0.1)},
     "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
                     "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
-    "lut_2dof": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
-                 "k_ff": (0.7, 1.0, 1.3)},
-    "lut_ffp": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 70.0, 80.0,
-                            100.0)},
 }
+"""The settings tried per controller (``horizon``: the feed-forward's, s; see
+:func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent."""
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:
@@ -83,12 +86,12 @@ def main(argv=None) -> int:
     best = {name: choose(rows, name, ref_faults) for name in GRID}
     with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["controller", "omega_n", "preview", "k_ff", "rmse_ratio", "copper_ratio",
-                    "faults"])
-        w.writerow(["lut", 10.0, "", "", 1.0, 1.0, ref_faults])  # the reference itself
+        w.writerow(["controller", "omega_n", "preview", "k_ff", "horizon", "rmse_ratio",
+                    "copper_ratio", "faults"])
+        w.writerow(["lut", 10.0, "", "", "", 1.0, 1.0, ref_faults])  # the reference itself
         for name, setting, rmse, cu, faults in rows:
             w.writerow([name, setting["omega_n"], setting.get("preview", ""),
-                        setting.get("k_ff", ""), rmse, cu, faults])
+                        setting.get("k_ff", ""), setting.get("horizon", ""), rmse, cu, faults])
             chosen = "**yes**" if setting == best[name] else ""
             text = ", ".join(f"{k} = {v:g}" for k, v in setting.items())
             lines.append(f"| {name} | {text} | {rmse:.3f} | {cu:.3f} | {faults} | {chosen} |")
