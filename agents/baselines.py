@@ -293,6 +293,43 @@ class PreviewLookupTablePolicy(LookupTablePolicy):
                          tuned["preview"] if preview is None else preview)
 
 
+TUNED: dict[str, dict[str, float]] = {
+    "lut_preview": {"omega_n": 15.0, "preview": 0.2},
+    "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
+    "lut_ffp": {"omega_n": 25.0, "horizon": 0.03}}
+"""The settings of the stronger classical baselines, chosen on the validation split by
+``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``). ``horizon`` (s) is the
+feed-forward's: the reference's slope is taken over it (:func:`ff_preview`)."""
+
+PREVIEW_S = (0.1, 0.2, 0.3)
+"""The env's default preview times (s), ``EVSRMEnv(preview_s=...)``."""
+
+
+def ff_preview(horizon: float) -> tuple[float, float, float]:
+    """The env's ``preview_s`` for a feed-forward of slope horizon ``horizon`` (s): the env's
+    feed-forward (:func:`ev_srm_env.kernels.control.feedforward_torque`) takes the reference's
+    slope over the first preview time, so ``horizon`` replaces it and the other two stay
+    :data:`PREVIEW_S`'s. The horizon trades the slope's lead against its smoothing: a speed loop
+    acting every 5 ms needs the acceleration of the next few periods, not the mean of the next
+    twenty (on the validation cycles 0.01 s leaves a quarter of 0.1 s's RMSE)."""
+    horizon = V.number("horizon", horizon, lo=0.0, lo_open=True, hi=PREVIEW_S[1], hi_open=True,
+                       unit="s")
+    return (horizon, *PREVIEW_S[1:])
+
+
+def _has_preview(env, horizon: float) -> bool:
+    """Whether ``env`` was made with the preview times of :func:`ff_preview` (``horizon``)."""
+    return tuple(env.unwrapped.preview.tolist()) == ff_preview(horizon)
+
+
+def _check_preview(name: str, env, horizon: float) -> None:
+    """ValueError unless ``env`` (or None) was made with :func:`ff_preview` (``horizon``)."""
+    if env is not None and not _has_preview(env, horizon):
+        raise ValueError(f"{name} with a feed-forward horizon of {horizon:g} s needs an env made "
+                         f"with preview_s={ff_preview(horizon)}, got preview_s="
+                         f"{tuple(env.unwrapped.preview.tolist())}")
+
+
 class TwoDofPolicy(LookupTablePolicy):
     """A two-degree-of-freedom speed controller served by the look-up table: a model-based
     torque feed-forward from the reference plus the PI on the error (the module docstring's
@@ -316,8 +353,10 @@ class TwoDofPolicy(LookupTablePolicy):
     ``horizon`` t_p (s) is the env's first preview time (``preview_s[0]``, see
     :func:`ff_preview`), so the env must be made with the instance's :attr:`env_kwargs`."""
 
-    env_kwargs = dict(LookupTablePolicy.env_kwargs)  # and preview_s, set after TUNED below
-    """The env arguments of the tuned controller: θ_off, braking and the preview times."""
+    env_kwargs = {**LookupTablePolicy.env_kwargs,
+                  "preview_s": ff_preview(TUNED["lut_2dof"]["horizon"])}
+    """The env arguments of the tuned controller: θ_off, braking and the preview times (an
+    instance's hold its own horizon)."""
 
     def __init__(self, env, tables: ControlTables | None = None, omega_n: float | None = None,
                  zeta: float = 1.0, preview: float | None = None, k_ff: float | None = None,
@@ -344,42 +383,6 @@ class TwoDofPolicy(LookupTablePolicy):
                             np.ascontiguousarray(obs[:, self._ig] * 0.1),
                             np.ascontiguousarray(obs[:, self._il] * 100.0), out)
         return out
-
-
-TUNED: dict[str, dict[str, float]] = {
-    "lut_preview": {"omega_n": 15.0, "preview": 0.2},
-    "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
-    "lut_ffp": {"omega_n": 25.0, "horizon": 0.03}}
-"""The settings of the stronger classical baselines, chosen on the validation split by
-``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``). ``horizon`` (s) is the
-feed-forward's: the reference's slope is taken over it (:func:`ff_preview`)."""
-
-PREVIEW_S = (0.1, 0.2, 0.3)
-"""The env's default preview times (s), ``EVSRMEnv(preview_s=...)``."""
-
-
-def ff_preview(horizon: float) -> tuple[float, float, float]:
-    """The env's ``preview_s`` for a feed-forward of slope horizon ``horizon`` (s): the env's
-    feed-forward (:func:`ev_srm_env.kernels.control.feedforward_torque`) takes the reference's
-    slope over the first preview time, so ``horizon`` replaces it and the other two stay
-    :data:`PREVIEW_S`'s. The horizon trades the slope's lead against its smoothing: a speed loop
-    acting every 5 ms needs the acceleration of the next few periods, not the mean of the next
-    twenty (on the validation cycles 0.01 s leaves a quarter of 0.1 s's RMSE)."""
-    horizon = V.number("horizon", horizon, lo=0.0, lo_open=True, hi=PREVIEW_S[1], hi_open=True,
-                       unit="s")
-    return (horizon, *PREVIEW_S[1:])
-
-
-def _check_preview(name: str, env, horizon: float) -> None:
-    """ValueError unless ``env`` (or None) was made with the first preview time ``horizon``."""
-    if env is not None and abs(float(env.unwrapped.preview[0]) - horizon) > 1e-12:
-        raise ValueError(f"{name} with a feed-forward horizon of {horizon:g} s needs an env made "
-                         f"with preview_s={ff_preview(horizon)}, got preview_s="
-                         f"{tuple(env.unwrapped.preview.tolist())}")
-
-
-TwoDofPolicy.env_kwargs = {**LookupTablePolicy.env_kwargs,
-                           "preview_s": ff_preview(TUNED["lut_2dof"]["horizon"])}
 
 
 def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
@@ -468,9 +471,11 @@ def make_baseline(name: str, env=None, **setting):
         return FeedforwardPPolicy(None, **setting)
     needs: dict[str, Any] = {}
     if name == "lut_2dof":  # its feed-forward's horizon is the env's first preview time
-        needs["preview_s"] = ff_preview(setting.get("horizon", TUNED[name]["horizon"]))
-    if env is None or ("preview_s" in needs
-                       and tuple(env.unwrapped.preview.tolist()) != needs["preview_s"]):
+        horizon = setting.get("horizon", TUNED[name]["horizon"])
+        if env is not None and not _has_preview(env, horizon):
+            env = None
+        needs["preview_s"] = ff_preview(horizon)
+    if env is None:
         from agents.evaluate import make_env
 
         env = make_env(name, **needs)

@@ -461,6 +461,27 @@ def normalize_kwargs(hp: dict) -> dict | None:
     return dict(normalize)
 
 
+def run_settings(args: Args) -> tuple[Path, dict[str, Any], int, dict[str, Any]]:
+    """What a run of checked ``args`` trains with: the hyperparameter file, its entry with
+    ``--hyperparams`` over it, the steps, and the env arguments: the id's own (``EVSRM-v1``:
+    ``obs_version=1``) written out, so that the batched env, the harness and
+    ``env_kwargs.json`` all make the same env, under ``--env-kwargs``, and for a residual
+    agent the arguments its base controller needs (braking, θ_off), as make_env gives them."""
+    import gymnasium as gym
+
+    import ev_srm_env  # noqa: F401  (registers EVSRM-v1)
+
+    conf_file = Path(args.conf_file) if args.conf_file else HYPERPARAMS / f"{args.algo}.yml"
+    hp = {**load_hyperparams(conf_file), **parse_kwargs(args.hyperparams)}
+    env_kwargs = {**gym.spec(ENV_ID).kwargs, **parse_kwargs(args.env_kwargs)}
+    if args.residual:
+        from agents.residual import Residual
+
+        env_kwargs = Residual(args.residual, args.residual_scale, args.residual_space,
+                              not args.residual_alone).env_kwargs(env_kwargs)
+    return conf_file, hp, int(args.timesteps or hp["n_timesteps"]), env_kwargs
+
+
 Report = Callable[[dict[str, Any]], Any]
 """``report(metrics)``: told of each validation (e.g. ``ray.tune.report``)."""
 
@@ -515,18 +536,11 @@ def _train(args: Args, run: Path, report: Report | None,
         import numba
 
         numba.set_num_threads(args.numba_threads)
-    conf_file = Path(args.conf_file) if args.conf_file else HYPERPARAMS / f"{args.algo}.yml"
-    hp = {**load_hyperparams(conf_file), **parse_kwargs(args.hyperparams)}
-    timesteps = int(args.timesteps or hp["n_timesteps"])
+    conf_file, hp, timesteps, env_kwargs = run_settings(args)
     n_envs = int(args.n_envs or hp.get("n_envs", 1))
     normalize = normalize_kwargs(hp)
-    # the id's own arguments (EVSRM-v1: obs_version=1) written out: the batched env, the
-    # harness and env_kwargs.json then all make the same env
-    env_kwargs = {**gym.spec(ENV_ID).kwargs, **parse_kwargs(args.env_kwargs)}
     residual = (Residual(args.residual, args.residual_scale, args.residual_space,
                          not args.residual_alone) if args.residual else None)
-    if residual is not None:  # the env its base controller needs (braking, θ_off), as make_env
-        env_kwargs = residual.env_kwargs(env_kwargs)
     randomize = args.randomization
 
     train_kwargs = {"scenario": "random", "randomize": randomize,

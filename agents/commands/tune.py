@@ -26,7 +26,6 @@ folder's ``ray/`` by default; on a cluster, a folder every node shares).
 from __future__ import annotations
 
 import csv
-import json
 import sys
 import time
 from pathlib import Path
@@ -100,14 +99,9 @@ def run(base: dict[str, Any], samples: int, out: Path, address: str | None = Non
     args = check_args({**base, **TRIAL_FIXED})
     if args.algo != "ppo":
         raise ValueError(f"--train: the search space is PPO's, got algo {args.algo!r}")
-    import gymnasium as gym
+    from agents.train import run_settings
 
-    from agents.train import ENV_ID, load_hyperparams
-
-    timesteps = args.timesteps or int(load_hyperparams(
-        Path(args.conf_file) if args.conf_file else
-        Path(__file__).resolve().parents[1] / "hyperparams" / "ppo.yml")["n_timesteps"])
-    env_kwargs = {**gym.spec(ENV_ID).kwargs, **json.loads(args.env_kwargs)}
+    _, _, timesteps, env_kwargs = run_settings(args)
     reference = best_classical(VALIDATION, env_kwargs)  # once, for every trial
     out.mkdir(parents=True, exist_ok=True)
     runs = (out / "runs").resolve()
