@@ -296,10 +296,13 @@ class PreviewLookupTablePolicy(LookupTablePolicy):
 TUNED: dict[str, dict[str, float]] = {
     "lut_preview": {"omega_n": 15.0, "preview": 0.2},
     "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
-    "lut_ffp": {"omega_n": 25.0, "horizon": 0.03}}
+    "lut_ffp": {"omega_n": 25.0, "horizon": 0.03},
+    "lut_2dof_rc": {"omega_n": 25.0}}
 """The settings of the stronger classical baselines, chosen on the validation split by
-``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``). ``horizon`` (s) is the
-feed-forward's: the reference's slope is taken over it (:func:`ff_preview`)."""
+``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``; ``lut_2dof_rc``'s with
+``--only lut_2dof_rc``, ``results/tuning_lut_2dof_rc/``: its feed-forward is ``lut_2dof``'s).
+``horizon`` (s) is the feed-forward's: the reference's slope is taken over it
+(:func:`ff_preview`)."""
 
 PREVIEW_S = (0.1, 0.2, 0.3)
 """The env's default preview times (s), ``EVSRMEnv(preview_s=...)``."""
@@ -385,6 +388,43 @@ class TwoDofPolicy(LookupTablePolicy):
         return out
 
 
+class RippleCompensatedPolicy(TwoDofPolicy):
+    """The 2-DOF controller with the period-mean torque ripple compensated from the measured
+    rotor angle (:mod:`agents.ripple`): its torque command T* becomes T* − δ(φ, ω, T*), δ the
+    deviation that the fitted map predicts for a period starting at stroke phase φ at motor
+    speed ω. A classical controller with one more measurement, the rotor angle every SRM drive
+    has for its commutation: it needs an env with ``obs_version=2`` (:attr:`env_kwargs`), whose
+    observation carries it. Its feed-forward is the 2-DOF controller's; its bandwidth ω_n was
+    tuned with the compensation on (:data:`TUNED`: 25 rad/s again, the copper limit ruling out
+    40 rad/s's ×0.992 of its RMSE); ``ripple`` defaults to the shipped map
+    (:func:`agents.ripple.load_ripple_map`), checked against the env's plant."""
+
+    env_kwargs = {**TwoDofPolicy.env_kwargs, "obs_version": 2}
+    """The 2-DOF controller's env arguments with the rotor angle observed."""
+
+    def __init__(self, env, tables: ControlTables | None = None, ripple=None, **setting):
+        from .ripple import load_ripple_map
+
+        setting.setdefault("omega_n", TUNED["lut_2dof_rc"]["omega_n"])
+        if env.unwrapped.obs_version != 2:
+            raise ValueError(f"RippleCompensatedPolicy reads the rotor angle: it needs an env "
+                             f"made with obs_version=2, got {env.unwrapped.obs_version}")
+        super().__init__(env, tables, **setting)
+        self.env_kwargs = {**self.env_kwargs, "obs_version": 2}
+        self.ripple = (load_ripple_map() if ripple is None else ripple).check(env)
+        self._isin, self._icos = (self.env.obs_fields.index(n)
+                                  for n in ("angle_sin", "angle_cos"))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """As :meth:`TwoDofPolicy.predict`, the command compensated before it is served."""
+        single = np.ndim(observation) == 1
+        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        torque, omega, integral = self.speed_loop(obs, state, episode_start)
+        phase = np.arctan2(obs[:, self._isin], obs[:, self._icos]) % (2.0 * math.pi)
+        actions = self.torque_action(torque - self.ripple.deviation(phase, omega, torque), omega)
+        return (actions[0] if single else actions), integral
+
+
 def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
     """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
     bandwidth ``omega_n`` (rad/s): 2·ω_n·J_eq·GR/r, with J_eq = J_m + k_m·m·(r/GR)² the inertia
@@ -453,10 +493,11 @@ class Baseline(Protocol):
 BASELINES: dict[str, Baseline] = {
     "fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
     "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
-    "lut_ffp": FeedforwardPPolicy}
+    "lut_ffp": FeedforwardPPolicy, "lut_2dof_rc": RippleCompensatedPolicy}
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
 the stronger classical baselines built on the latter (preview; feed-forward + PI;
-feed-forward + P in the env's torque interface)."""
+feed-forward + P in the env's torque interface; the 2-DOF one with the torque ripple
+compensated from the rotor angle)."""
 
 
 def make_baseline(name: str, env=None, **setting):
@@ -470,8 +511,8 @@ def make_baseline(name: str, env=None, **setting):
     if name == "lut_ffp":
         return FeedforwardPPolicy(None, **setting)
     needs: dict[str, Any] = {}
-    if name == "lut_2dof":  # its feed-forward's horizon is the env's first preview time
-        horizon = setting.get("horizon", TUNED[name]["horizon"])
+    if name in ("lut_2dof", "lut_2dof_rc"):  # the feed-forward's horizon: the first preview
+        horizon = setting.get("horizon", TUNED["lut_2dof"]["horizon"])
         if env is not None and not _has_preview(env, horizon):
             env = None
         needs["preview_s"] = ff_preview(horizon)
@@ -482,7 +523,7 @@ def make_baseline(name: str, env=None, **setting):
     return BASELINES[name](env, **setting)
 
 
-CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp")
+CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp", "lut_2dof_rc")
 """The classical controllers an agent is compared with (the best per scenario, by speed RMSE).
 The paper's fixed-angle controller is far behind on the cycles, but it never faulted under the
 random profiles' angle shifts (why is not yet analysed), and it is the best there on the test

@@ -335,7 +335,7 @@ class SB3Policy:
         the model, :mod:`agents.residual`), or None."""
         self.controller: ResidualController | None = None
         versions = ([self.env_kwargs["obs_version"]] if "obs_version" in self.env_kwargs
-                    else [1, 0])
+                    else [2, 1, 0])
         for n, version in enumerate(versions):
             self.env_kwargs["obs_version"] = version
             try:

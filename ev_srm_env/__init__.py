@@ -7,7 +7,7 @@ half-bridge with hysteresis current control, the shaft and gear coupling, and th
 vehicle dynamics. :class:`~ev_srm_env.plant.Plant` drives it from Python, and importing the
 package registers the Gymnasium environments ``EVSRM-v0`` and ``EVSRM-v1``
 (:class:`~ev_srm_env.env.EVSRMEnv`; v1 observes the reference acceleration and a speed-error
-integral as well).
+integral as well; ``obs_version=2`` adds the measured rotor angle's phase within a stroke).
 """
 
 from gymnasium.envs.registration import register, registry

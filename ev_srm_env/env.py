@@ -36,6 +36,7 @@ ACTION_MODES = {"on_current": ("theta_on", "i_ref"),
                 "on_off_current": ("theta_on", "theta_off", "i_ref"),
                 "torque": ("t_cmd",)}
 EXTRA_FIELDS = ("accel_ref", "error_int", "t_ff")  # EVSRM-v1's, after f_load
+ANGLE_FIELDS = ("angle_sin", "angle_cos")  # obs_version=2's, after EVSRM-v1's
 ERROR_INT_TAU = 2.0
 """Time constant (s) of the leaky speed-error integral of ``EVSRM-v1``'s observation."""
 A_SCALE = 1.0
@@ -43,7 +44,7 @@ A_SCALE = 1.0
 HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref", "t_e_mean",
                   "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu", "distance", "f_load",
                   "offset_deg", "grade", "t_cmd")
-REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq", "action_sq")
+REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq", "action_sq", "error_log")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
 BRAKE_ON_DEG = BRAKE_THETA_ON_DEG  # θ_on of a braking torque command in the torque mode
 
@@ -138,7 +139,8 @@ class EVSRMEnv(gym.Env):
     ## Observation Space
 
     ``Box(-4, 4, (11 + n_extra + n_actions,), float32)``: normalised fields, clipped to the
-    bounds; ``n_extra`` is 0 for ``EVSRM-v0`` and 3 for ``EVSRM-v1`` (``obs_version=1``).
+    bounds; ``n_extra`` is 0 for ``EVSRM-v0``, 3 for ``EVSRM-v1`` (``obs_version=1``) and 5
+    with ``obs_version=2`` (opt-in under either id: v1's fields and the rotor angle).
     ``v_scale`` is 0.6 m/s (eq 8's top speed); ω_scale = GR·v_scale/r; T_scale is the peak
     static torque, 3.3 N·m.
 
@@ -158,6 +160,9 @@ class EVSRMEnv(gym.Env):
     | 12    | error_int     | v1: leaky integral of v_ref − v, τ = 2 s  | v_scale·1 s   |
     | 13    | t_ff          | v1: the nominal model's feed-forward      | T_scale       |
     |       |               | torque along the reference (N·m)          |               |
+    | 14–15 | angle_sin,    | obs_version 2: sine, cosine of 2π·θ_s/    | 1             |
+    |       | angle_cos     | stroke, θ_s = θ − offset the measured     |               |
+    |       |               | rotor angle                               |               |
     | 11+n_extra– | prev action | previous normalised action (1, 2 or 3) | 1            |
 
     The leaky integral obeys I ← e^(−Δt/τ)·I + Δt·(v_ref − v) after each step (0 at reset):
@@ -167,20 +172,36 @@ class EVSRMEnv(gym.Env):
     extra load, and the nominal parameters (``params``; not the randomised mass or wind), the
     feed-forward of :class:`agents.baselines.TwoDofPolicy`.
 
+    ``angle_sin`` and ``angle_cos`` (``obs_version=2``) give the rotor position as the drive's
+    position sensor reads it, θ_s = θ − offset (the sensor offset of an angle shift included,
+    so a shift moves it), as its phase within one stroke, 2π/(N_r·q) (15° for the 8/6 machine):
+    the torque of a symmetric machine repeats every stroke. Every SRM drive measures this
+    angle to commutate. It matters to a speed loop acting every control period: at low speed a
+    period covers part of a stroke, so the mean torque a period delivers for a given command
+    depends on where in the stroke it starts (on ECE-15's first acceleration the 2-DOF
+    controller's periods deliver 0.7–1.6 N·m around a command of about 1 N·m). The classical
+    controllers' error on the regulation cycles is mostly this disturbance
+    (``python scripts/headroom.py``; :mod:`agents.ripple` compensates it).
+
     ## Rewards
 
-    Per step, with e = |v_ref − v|/v_scale, r = −e − w_e·e² − w_i·(i_rms/i_max)²
-    − w_r·ripple/T_scale − w_a·‖a − a_prev‖²/4 − w_s·‖a‖²/n_actions. The weights come from
-    ``reward_weights`` (keys ``error_sq``, ``i_rms``, ``ripple``, ``action_change``,
-    ``action_sq``; all 0 by default). ``error_sq`` weighs large errors more, as a speed RMSE
-    does; ``action_sq`` charges the action's size, which suits a residual action (a correction
-    of the torque mode's base: it stays 0 unless correcting pays). With the default weights r ∈
+    Per step, with e = |v_ref − v|/v_scale, r = −e − w_e·e² − w_l·ln(1 + |v_ref − v|/e_0)
+    − w_i·(i_rms/i_max)² − w_r·ripple/T_scale − w_a·‖a − a_prev‖²/4 − w_s·‖a‖²/n_actions. The
+    weights come from ``reward_weights`` (keys ``error_sq``, ``error_log``, ``i_rms``,
+    ``ripple``, ``action_change``, ``action_sq``; all 0 by default). ``error_sq`` weighs large
+    errors more, as a speed RMSE does; ``error_log`` (e_0 = 1 mm/s,
+    :data:`ev_srm_env.kernels.control.ERROR_LOG_SCALE`) pays for relative precision: halving a
+    0.4 mm/s error is worth as much as halving a 40 mm/s one, so a residual agent on a base that
+    tracks within a millimetre per second still sees what it gains; ``action_sq`` charges the
+    action's size, which suits a residual action (a correction of the torque mode's base: it
+    stays 0 unless correcting pays). With the default weights r ∈
     [−(v_max + margin)/v_scale, 0]: about −2 at worst, 0 for perfect tracking. It is returned as
     a Python float.
 
     A fault (see *Episode End*) ends the episode, and since every reward is ≤ 0 an agent could
     otherwise learn to end a bad episode early (SAC did, by driving backwards). The fault step
-    therefore also receives −(2 + 4·w_e + w_i + w_r + w_a + w_s) for each step left, at
+    therefore also receives −(2 + 4·w_e + w_l·ln(1 + 2·v_scale/e_0) + w_i + w_r + w_a + w_s)
+    for each step left, at
     most 200: at least the discounted worst case of carrying on, for any discount γ ≤ 0.995.
 
     ## Starting State
@@ -212,7 +233,7 @@ class EVSRMEnv(gym.Env):
     random_drive=0.0, torque_correction=None, render_mode=None)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
-    mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation.
+    mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
     ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
@@ -233,6 +254,9 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
+    * ``obs_version=2`` (an option of both ids; no default changed, so no new id): v1's
+      observation with ``angle_sin`` and ``angle_cos`` at indices 14–15 (the previous action
+      moves to 16–).
     * v1: the observation gains ``accel_ref``, ``error_int`` and ``t_ff`` (indices 11–13;
       the previous action moves to 14–). Everything else as v0. ``action_mode="torque"`` is an
       option of both.
@@ -333,7 +357,7 @@ class EVSRMEnv(gym.Env):
         elif control_tables is not None:
             raise ValueError("control_tables serve action_mode='torque' only")
         # 0 (EVSRM-v0) or 1 (EVSRM-v1)
-        self.obs_version = V.number("obs_version", obs_version, lo=0, hi=1, integer=True)
+        self.obs_version = V.number("obs_version", obs_version, lo=0, hi=2, integer=True)
         self.weights = _check_weights({} if reward_weights is None else reward_weights)
         self.preview = V.numbers_array("preview_s", preview_s, shape=(3,))
         if not np.all((self.preview > 0) & (self.preview <= 10.0)):
@@ -347,7 +371,7 @@ class EVSRMEnv(gym.Env):
         self.i_max = p.converter.i_max
         self.overspeed_factor = float(overspeed_factor)
         self._set_limits()
-        self.obs_fields = (STATE_FIELDS + (EXTRA_FIELDS if self.obs_version == 1 else ())
+        self.obs_fields = (STATE_FIELDS + self.extra_fields
                            + tuple(f"prev_{n}" for n in ACTION_MODES[action_mode]))
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), np.float32)
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(self.obs_fields),),
@@ -413,7 +437,8 @@ class EVSRMEnv(gym.Env):
         k[L.K_TORQUE] = 1.0 if self.action_mode == "torque" else 0.0
         k[L.K_T_CMD_MAX] = self.t_cmd_max
         k[L.K_BRAKE_ON] = BRAKE_ON_DEG
-        k[L.K_N_EXTRA] = len(EXTRA_FIELDS) if self.obs_version == 1 else 0
+        k[L.K_N_EXTRA] = len(self.extra_fields)
+        k[L.K_STROKE] = self.plant.params.motor.stroke
         k[L.K_INT_DECAY] = math.exp(-self.control_dt / ERROR_INT_TAU)
         k[L.K_CONTROL_DT] = self.control_dt
         k[L.K_A_SCALE] = A_SCALE
@@ -444,7 +469,7 @@ class EVSRMEnv(gym.Env):
         """The reward weights into the control constants ``k`` (layout ``K_W_*``)."""
         for term, index in (("i_rms", L.K_W_I_RMS), ("ripple", L.K_W_RIPPLE),
                             ("action_change", L.K_W_CHANGE), ("error_sq", L.K_W_ERROR_SQ),
-                            ("action_sq", L.K_W_ACTION_SQ)):
+                            ("action_sq", L.K_W_ACTION_SQ), ("error_log", L.K_W_ERROR_LOG)):
             k[index] = self.weights[term]
 
     def _set_limits(self) -> None:
@@ -590,6 +615,13 @@ class EVSRMEnv(gym.Env):
         truncated = self._steps >= self.max_steps and fault is None
         self._ended = truncated or fault is not None
         return self._obs.copy(), float(reward), fault is not None, bool(truncated), info
+
+    @property
+    def extra_fields(self) -> tuple[str, ...]:
+        """The observation fields between ``f_load`` and the previous action of this
+        ``obs_version``: none (0), :data:`EXTRA_FIELDS` (1), and :data:`ANGLE_FIELDS` after them
+        (2)."""
+        return ((), EXTRA_FIELDS, EXTRA_FIELDS + ANGLE_FIELDS)[int(self.obs_version)]
 
     @property
     def _time(self) -> float:

@@ -14,6 +14,12 @@ Default preset :func:`paper_1hp_8_6`
   I_m = 6 A, ψ_m = 0.29 Wb, J = 0.004 kg·m², B = 5e-4 N·m·s/rad). With the magnetisation model of
   :mod:`ev_srm_env.magnetics` these give a peak static torque of 3.30 N·m at 6 A, the published
   finite-element figure (≈ 3.3 N·m) of a 1 HP 8/6 machine.
+  "1 HP" is the paper's label for the machine class, not this model's rating: on the paper's
+  50 kg vehicle at up to 0.6 m/s (600 rpm) the drive delivers at most about 110 W of shaft
+  power, a seventh of 1 HP (746 W): the largest period-mean T_e·ω_m of the look-up-table
+  controller on ``paper_cycle`` and ``paper_braking`` is 105 and 110 W, of the fixed-angle one
+  62 W (``agents.evaluate.evaluate("lut", "paper_braking")``'s record, ``t_e_mean·omega_m``).
+  At 600 rpm 746 W would need 11.9 N·m, 3.6 × the peak static torque.
 * Converter: 24 V DC bus, 6 A phase current limit, 0.1 A hysteresis band (total).
   The bus voltage is a calibration: the paper gives no voltage. With this motor and a 50 kg vehicle
   at 0.6 m/s the drive is voltage-limited near top speed only for a bus of about 22–26 V (the

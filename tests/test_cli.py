@@ -63,6 +63,7 @@ def test_help_shows_the_defaults(module, default, capsys):
     (compare, ["--split", "train"], ["argument --split", "invalid choice"]),
     (reproduce, ["--seeds", "0", "0"], ["--seeds", "distinct"]),
     (build_lut, ["--out", "tables.txt"], ["--out", ".npz"]),
+    (tune_baselines, ["--only", "pid"], ["argument --only", "invalid choice", "lut_2dof_rc"]),
     (agents.train, ["--algo", "dqn"], ["--algo", "ppo, sac, td3"]),
     (agents.train, ["--hyperparams", '{"n_step": 8}'], ["--hyperparams", "n_step"]),
     (agents.train, ["--hyperparams", "[1, 2]"], ["--hyperparams", "neither a JSON object"]),

@@ -1,4 +1,5 @@
 import copy
+import math
 import pickle
 import warnings
 
@@ -9,6 +10,7 @@ import pytest
 import ev_srm_env  # noqa: F401  (registers EVSRM-v0)
 from ev_srm_env import reference as R
 from ev_srm_env.env import EVSRMEnv
+from ev_srm_env.kernels import layout as L
 
 SHORT = R.from_arrays([0, 0.1, 0.1, 0.4], [0, 0, 0.3, 0.3], name="short")
 
@@ -152,18 +154,44 @@ def test_reward_is_zero_while_tracking_a_standstill_and_each_weight_penalises(pa
         assert _first_reward(params, tables, -5.0, 6.0, **{term: 1.0}) < base - 1e-5, term
 
 
-def test_the_squared_error_term_adds_its_weight_times_the_squared_normalised_error(params,
-                                                                                   tables):
+def _cruise_rewards(params, tables, term, weights):
+    """The first step's reward at 0.3 m/s of reference from rest, full current, for each
+    weight of the reward term ``term``."""
     cruise = R.from_arrays([0, 1.0], [0.3, 0.3], name="cruise")
     rewards = []
-    for w in (0.0, 2.0):
-        env = EVSRMEnv(scenario=cruise, params=params, tables=tables,
-                       reward_weights={"error_sq": w})
+    for w in weights:
+        env = EVSRMEnv(scenario=cruise, params=params, tables=tables, reward_weights={term: w})
         env.reset(seed=0)
         rewards.append(env.step(env.physical_to_action(-5.0, 6.0))[1])
+    return rewards
+
+
+def test_the_squared_error_term_adds_its_weight_times_the_squared_normalised_error(params,
+                                                                                   tables):
+    rewards = _cruise_rewards(params, tables, "error_sq", (0.0, 2.0))
     e = -rewards[0]  # |v_ref − v|/v_scale, the only term without weights
     assert 0.3 < e < 0.6
     assert rewards[1] == pytest.approx(-e - 2.0 * e * e, rel=1e-12)
+
+
+def test_the_log_error_term_adds_its_weight_times_ln_1_plus_the_error_over_1_mm_s(params,
+                                                                                 tables):
+    """−w·ln(1 + |v_ref − v|/1 mm/s), on top of the linear term; and a fault's penalty covers
+    its worst case, ln(1 + 2·v_scale/1 mm/s) per step left."""
+    rewards = _cruise_rewards(params, tables, "error_log", (0.0, 0.5))
+    e = -rewards[0] * 0.6  # |v_ref − v| (m/s): the linear term is normalised by v_scale
+    assert rewards[1] == pytest.approx(rewards[0] - 0.5 * math.log1p(e / 1e-3), rel=1e-12)
+    slow = R.from_arrays([0, 2.0], [0.05, 0.05], name="creep")
+    penalties = []
+    for w in (0.0, 0.5):
+        env = EVSRMEnv(scenario=slow, params=params, tables=tables, reward_weights={"error_log": w})
+        env.reset(seed=0)
+        env.plant.state[L.X_V] = 1.0  # over the over-speed threshold: a fault at once
+        _, reward, terminated, _, _ = env.step(env.physical_to_action(-5.0, 0.0))
+        assert terminated
+        penalties.append(reward)
+    per_step = 0.5 * math.log1p(2 * env.v_scale / 1e-3)
+    assert penalties[0] - penalties[1] > 200 * per_step  # 200 steps left, plus the step's own
 
 
 def test_overspeed_terminates_with_the_reason(params, tables):

@@ -231,7 +231,8 @@ def test_bad_batch_actions_are_refused():
 
 
 def test_absurd_speeds_and_weights_keep_rewards_finite(params, tables):
-    weights = dict.fromkeys(("i_rms", "ripple", "action_change", "error_sq", "action_sq"), 1e6)
+    weights = dict.fromkeys(("i_rms", "ripple", "action_change", "error_sq", "action_sq",
+                             "error_log"), 1e6)
     env = EVSRMEnv(params=params, tables=tables, scenario=R.from_arrays([0, 0.1], [100.0, 100.0]),
                    reward_weights=weights)
     env.reset(seed=0)

@@ -1,5 +1,5 @@
-"""The torque interface (``action_mode="torque"``), EVSRM-v1's observation, the feed-forward
-baseline, and the copper-loss multiplier."""
+"""The torque interface (``action_mode="torque"``), EVSRM-v1's and v2's observations, the
+feed-forward baseline, and the copper-loss multiplier."""
 
 import math
 
@@ -106,8 +106,33 @@ def test_torque_mode_refuses_what_it_cannot_serve(params, tables):
     with pytest.raises(ValueError, match="needs action_mode"):
         EVSRMEnv(params=params, tables=tables).torque_to_action(1.0)
     with pytest.raises(ValueError, match="obs_version"):
-        EVSRMEnv(params=params, tables=tables, obs_version=2)
+        EVSRMEnv(params=params, tables=tables, obs_version=3)
     np.testing.assert_allclose(env.torque_to_action([env.t_cmd_max, -10.0]), [[1.0], [-1.0]])
+
+
+@pytest.mark.slow
+def test_v2_observes_the_measured_rotor_angle_within_a_stroke_and_otherwise_v1(params, tables):
+    """angle_sin, angle_cos = sin, cos of 2π·(θ − offset)/stroke, θ the plant's rotor angle and
+    offset the angle shift in force (paper_braking's 20° and 30° events); every other field as
+    v1's on the same seed and actions."""
+    kw = dict(scenario="paper_braking", params=params, tables=tables, torque_feedforward=True,
+              torque_kp=47.2, **TORQUE)
+    v1, v2 = EVSRMEnv(obs_version=1, **kw), EVSRMEnv(obs_version=2, **kw)
+    assert v2.obs_fields == v1.obs_fields[:14] + ("angle_sin", "angle_cos") + v1.obs_fields[14:]
+    stroke = params.motor.stroke
+    o1, _ = v1.reset(seed=4)
+    o2, _ = v2.reset(seed=4)
+    offsets = set()
+    for k in range(2480):  # 12.4 s: through the 20° shift (10–12 s) into the 30° one
+        phase = 2 * math.pi * (v2.plant.state[0] - v2._schedule[v2._row, 5]) / stroke
+        assert o2[14] == pytest.approx(math.sin(phase), abs=1e-6)
+        assert o2[15] == pytest.approx(math.cos(phase), abs=1e-6)
+        np.testing.assert_array_equal(np.delete(o2, [14, 15]), o1)
+        a = np.array([0.1 if k % 40 < 30 else -0.1], dtype=np.float32)
+        o1, *_ = v1.step(a)
+        o2, _, _, _, info = v2.step(a)
+        offsets.add(round(info["offset_deg"], 6))
+    assert offsets == {0.0, 20.0, 30.0}
 
 
 @pytest.mark.slow

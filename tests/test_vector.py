@@ -23,7 +23,9 @@ def _actions(n, steps, n_act=2):
 @pytest.mark.parametrize("kwargs", [KWARGS, dict(KWARGS, braking=True,
                                                  action_mode="on_off_current"),
                                     dict(KWARGS, braking=True, action_mode="torque",
-                                         obs_version=1)])
+                                         obs_version=1),
+                                    dict(KWARGS, braking=True, action_mode="torque",
+                                         obs_version=2, reward_weights={"error_log": 0.1})])
 def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
     n = 3
     batched = gym.make_vec("EVSRM-v0", num_envs=n, vectorization_mode="vector_entry_point",

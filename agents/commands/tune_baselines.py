@@ -4,8 +4,8 @@
                                     # (python scripts/tune_baselines.py is the same command)
 
 Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
-``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon) and ``lut_ffp`` (ω_n,
-which sets its K_p, and the horizon) through
+``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon), ``lut_ffp`` (ω_n,
+which sets its K_p, and the horizon) and ``lut_2dof_rc`` (ω_n; ``--only`` picks some) through
 the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
 look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
 the validation scenarios; a setting that spends more copper than the LUT on average, or faults
@@ -37,9 +37,12 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
                  "k_ff": (1.0, 1.3), "horizon": (0.01, 0.03, 0.1)},
     "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
                     "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
+    "lut_2dof_rc": {"omega_n": (25.0, 30.0, 40.0, 60.0)},
 }
 """The settings tried per controller (``horizon``: the feed-forward's, s; see
-:func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent."""
+:func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent.
+``lut_2dof_rc`` keeps the 2-DOF controller's tuned feed-forward and tries its bandwidth only:
+the compensation leaves less error for the loop, so the best bandwidth may move."""
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:
@@ -58,17 +61,21 @@ def choose(rows, name: str, ref_faults: int) -> dict | None:
 def main(argv=None) -> int:
     ap = make_parser(__doc__)
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    ap.add_argument("--only", nargs="+", choices=sorted(GRID), default=None,
+                    help="tune these controllers only (default: all of GRID); give another "
+                         "--out to keep results/baseline_tuning.md")
     add_quiet(ap)
     args = ap.parse_args(argv)
+    grids = {n: g for n, g in GRID.items() if args.only is None or n in args.only}
     t0 = time.perf_counter()
-    settings = 1 + sum(int(np.prod([len(v) for v in grid.values()])) for grid in GRID.values())
+    settings = 1 + sum(int(np.prod([len(v) for v in grid.values()])) for grid in grids.values())
     bar = progress(settings * split_episodes(VALIDATION), "tuning", args.quiet)
     ref = validation_metrics("lut", bar)
     ref_faults = sum(m["faults"] for m in ref.values())
     print(f"lut: {ref_faults} faults in the validation split", flush=True)
     env = make_env("lut")
     rows = []
-    for name, grid in GRID.items():
+    for name, grid in grids.items():
         keys = list(grid)
         for values in itertools.product(*grid.values()):
             setting = dict(zip(keys, values, strict=True))
@@ -83,7 +90,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     lines = ["| controller | setting | RMSE / LUT | copper / LUT | faults | chosen |",
              "|---|---|---|---|---|---|"]
-    best = {name: choose(rows, name, ref_faults) for name in GRID}
+    best = {name: choose(rows, name, ref_faults) for name in grids}
     with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["controller", "omega_n", "preview", "k_ff", "horizon", "rmse_ratio",

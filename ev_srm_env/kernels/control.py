@@ -62,6 +62,7 @@ from .layout import (
     K_ON_HI,
     K_ON_LO,
     K_PERIOD_DEG,
+    K_STROKE,
     K_T_CMD_MAX,
     K_T_SCALE,
     K_TORQUE,
@@ -70,6 +71,7 @@ from .layout import (
     K_V_SCALE,
     K_W_ACTION_SQ,
     K_W_CHANGE,
+    K_W_ERROR_LOG,
     K_W_ERROR_SQ,
     K_W_I_RMS,
     K_W_RIPPLE,
@@ -87,6 +89,7 @@ from .layout import (
     TR_PHASE,
     X_OMEGA,
     X_PSI,
+    X_THETA,
     X_V,
     Y_DIST,
     Y_I_RMS,
@@ -97,6 +100,10 @@ from .layout import (
 from .plant import step_plant
 
 DEG = math.pi / 180
+ERROR_LOG_SCALE = 1e-3
+"""m/s: the speed error at which the ``error_log`` reward term, ln(1 + |v_ref − v|/scale), is
+ln 2: below it the term is nearly linear, above it logarithmic, so halving a 0.4 mm/s error
+pays as much as halving a 40 mm/s one."""
 ROLLBACK_SPEED = 0.01
 """m/s: below −ROLLBACK_SPEED, with a forward reference and a backward torque in the last
 period, the torque mode's base commands nothing (the classical controllers' rollback
@@ -115,7 +122,10 @@ def observe(x, y, sched, ep, prev, k, obs):
     and the previous normalised action ``prev``. ``k`` holds the control constants. With
     ``k[K_N_EXTRA] = 3`` (``EVSRM-v1``) the reference acceleration, the leaky speed-error
     integral ``ep[E_ERR_INT]`` and the nominal feed-forward torque (:func:`feedforward_torque`)
-    come before the previous action."""
+    come before the previous action; with 5 (``obs_version=2``) also the sine and cosine of the
+    measured rotor angle's phase within a stroke, 2π·(θ − offset)/stroke (θ rad, the position
+    sensor reading θ less the angle shift ``sched[row, S_OFFSET]`` that the next period's
+    converter sees; stroke = ``k[K_STROKE]`` rad)."""
     row = min(int(ep[E_STEP]), int(ep[E_MAX_STEPS]))
     vs, lim = k[K_V_SCALE], k[K_OBS_LIMIT]
     v, v_ref = x[X_V], sched[row, S_V_REF]
@@ -130,12 +140,16 @@ def observe(x, y, sched, ep, prev, k, obs):
     obs[9] = _clip(sched[row, S_GRADE] / 0.1, lim)
     obs[10] = _clip(sched[row, S_F_LOAD] / 100.0, lim)
     extra = int(k[K_N_EXTRA])
-    if extra == 3:
+    if extra >= 3:
         obs[11] = _clip(sched[row, S_ACCEL] / k[K_A_SCALE], lim)
         obs[12] = _clip(ep[E_ERR_INT] / vs, lim)  # m over v_scale·1 s
         t_ff = feedforward_torque(k, 1.0, v_ref, sched[row, S_PREVIEW], sched[row, S_GRADE],
                                   sched[row, S_F_LOAD])
         obs[13] = _clip(t_ff / k[K_T_SCALE], lim)
+    if extra == 5:
+        phase = 2.0 * math.pi * (x[X_THETA] - sched[row, S_OFFSET]) / k[K_STROKE]
+        obs[14] = math.sin(phase)
+        obs[15] = math.cos(phase)
     for j in range(prev.size):
         obs[11 + extra + j] = _clip(prev[j], lim)
 
@@ -345,6 +359,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     observe(x, y, sched, ep, prev, k, obs)
     err = abs(v_ref - v) / k[K_V_SCALE]
     reward = (-err - k[K_W_ERROR_SQ] * err * err
+              - k[K_W_ERROR_LOG] * math.log1p(abs(v_ref - v) / ERROR_LOG_SCALE)
               - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
               - k[K_W_RIPPLE] * (y[Y_T_MAX] - y[Y_T_MIN]) / k[K_T_SCALE]
               - k[K_W_CHANGE] * change - k[K_W_ACTION_SQ] * size)
@@ -357,7 +372,8 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
         # the worst step reward for each step left (at most FAULT_PENALTY_STEPS): ending an
         # episode by a fault must never pay, when every step's reward is ≤ 0
         worst = (2.0 + 4.0 * k[K_W_ERROR_SQ] + k[K_W_I_RMS] + k[K_W_RIPPLE] + k[K_W_CHANGE]
-                 + k[K_W_ACTION_SQ])
+                 + k[K_W_ACTION_SQ]
+                 + k[K_W_ERROR_LOG] * math.log1p(2.0 * k[K_V_SCALE] / ERROR_LOG_SCALE))
         left = min(ep[E_MAX_STEPS] - ep[E_STEP], FAULT_PENALTY_STEPS)
         reward -= worst * max(left, 1.0)
     return reward, fault, rows, finite

@@ -124,7 +124,7 @@ K_W_ERROR_SQ = 16  # reward weight of ((v_ref − v)/v_scale)²
 K_TORQUE = 17     # 1: the action is a torque command served by the servo tables; 0: angles
 K_T_CMD_MAX = 18  # torque command (or correction, with a base) at action +1 (N·m)
 K_BRAKE_ON = 19   # θ_on of a braking torque command (deg), mirrored like a negative i_ref
-K_N_EXTRA = 20    # observation fields between f_load and the previous action: 0 (v0) or 3 (v1)
+K_N_EXTRA = 20    # observation fields between f_load and the previous action: 0, 3 or 5
 K_INT_DECAY = 21  # per-step decay of the leaky speed-error integral, exp(−control_dt/τ)
 K_CONTROL_DT = 22  # control period (s)
 K_A_SCALE = 23    # observation scale of the reference acceleration (m/s²)
@@ -142,7 +142,9 @@ K_FF_PREVIEW = 32  # the first preview time t_p (s): the reference's slope is ta
 K_TORQUE_FF = 33  # 1: the torque mode adds the nominal feed-forward torque to the action's
 K_TORQUE_KP = 34  # the torque mode adds K_p·(v_ref − v) too (N·m per m/s)
 K_W_ACTION_SQ = 35  # reward weight of ‖a‖²/n_act (the action's size: a residual's cost)
-N_CONTROL = 36
+K_STROKE = 36     # stroke angle 2π/(N_r·q) (rad): the period of the rotor-angle observation
+K_W_ERROR_LOG = 37  # reward weight of ln(1 + |v_ref − v|/ERROR_LOG_SCALE)
+N_CONTROL = 38
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
