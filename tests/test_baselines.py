@@ -213,21 +213,27 @@ def test_preview_cuts_the_paper_cycle_error_at_no_more_copper_loss(shipped):
 
 
 def test_tuned_settings_are_the_tuning_records_choice():
-    """agents.baselines.TUNED holds the settings results/baseline_tuning.csv leads to under
-    the tuning's own rule (tune_baselines.choose), over a grid that brackets each choice."""
+    """agents.baselines.TUNED holds the settings the tuning records lead to under the tuning's
+    own rule (tune_baselines.choose), over a grid that brackets each choice: the full run's
+    results/baseline_tuning.csv, and ``--only``'s results/tuning_*/baseline_tuning.csv for the
+    controllers tuned later (each controller in one record)."""
     import csv
     from pathlib import Path
 
     from agents.baselines import TUNED
     from agents.commands.tune_baselines import GRID, choose
 
-    path = Path(__file__).resolve().parents[1] / "results" / "baseline_tuning.csv"
-    with open(path, newline="") as f:
-        table = list(csv.DictReader(f))
-    ref_faults = int(next(r["faults"] for r in table if r["controller"] == "lut"))
-    rows = [(r["controller"], {k: float(r[k]) for k in GRID[r["controller"]]},
-             float(r["rmse_ratio"]), float(r["copper_ratio"]), int(r["faults"]))
-            for r in table if r["controller"] in GRID]
+    results = Path(__file__).resolve().parents[1] / "results"
+    rows, ref_faults = [], set()
+    for path in [results / "baseline_tuning.csv", *sorted(results.glob("tuning_*/*.csv"))]:
+        with open(path, newline="") as f:
+            table = list(csv.DictReader(f))
+        ref_faults.add(int(next(r["faults"] for r in table if r["controller"] == "lut")))
+        rows += [(r["controller"], {k: float(r[k]) for k in GRID[r["controller"]]},
+                  float(r["rmse_ratio"]), float(r["copper_ratio"]), int(r["faults"]))
+                 for r in table if r["controller"] in GRID]
+    assert len(ref_faults) == 1  # every record measured the same reference
+    ref_faults = ref_faults.pop()
     for name, setting in TUNED.items():
         assert choose(rows, name, ref_faults) == setting, name
         assert sum(r[0] == name for r in rows) == np.prod([len(v) for v in GRID[name].values()])
