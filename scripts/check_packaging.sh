@@ -2,7 +2,8 @@
 # Check the package as a user gets it, all in a temporary folder (removed at the end):
 #  1. build the wheel (`pip wheel . --no-deps`) from a copy of the tree without its ignored files
 #     (an in-tree build/ can leak stale modules into a wheel), and check it holds the package
-#     data: the tables, the cycle CSVs, the shipped agent, the hyperparameters, py.typed;
+#     data: the tables, the cycle CSVs, the shipped agent, the hyperparameters, the ripple map,
+#     py.typed;
 #  2. install the wheel alone (core deps numpy, numba, gymnasium) into a clean venv and run
 #     scripts/check_core_install.py there from an empty folder: the installed package finds its
 #     data, EVSRM-v1 steps and passes check_env, no matplotlib/torch/SB3 is installed or imported;
@@ -34,7 +35,8 @@ from pathlib import Path
 names = set(zipfile.ZipFile(sys.argv[1]).namelist())
 src = Path(sys.argv[2])
 patterns = ("ev_srm_env/py.typed", "agents/py.typed", "ev_srm_env/data/*.npz",
-            "ev_srm_env/data/cycles/*.csv", "agents/trained/*/*", "agents/hyperparams/*.yml")
+            "ev_srm_env/data/cycles/*.csv", "agents/trained/*/*", "agents/hyperparams/*.yml",
+            "agents/data/*.json")
 missing = []
 for pattern in patterns:
     found = [p.relative_to(src).as_posix() for p in src.glob(pattern) if p.is_file()]

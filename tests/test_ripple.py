@@ -36,6 +36,7 @@ def test_the_map_compensates_inside_its_fitted_ranges_only():
     assert d[0] == 0.0 and d[2] == 0.0 and d[3] == 0.0 and d[1] != 0.0
 
 
+@pytest.mark.slow
 def test_the_shipped_map_is_what_the_fit_gives_and_names_its_plant():
     """``python scripts/fit_ripple.py`` reproduces the shipped file (the fit is deterministic),
     and the map explains most of the period-mean torque's deviation on the held-out seed."""
