@@ -172,8 +172,16 @@ class _SpeedPIPolicy:
         The policy is deterministic (``deterministic`` is accepted for the signature)."""
         single = np.ndim(observation) == 1
         torque, omega, integral = self.speed_loop(observation, state, episode_start)
+        torque = self.shape_torque(np.atleast_2d(np.asarray(observation, dtype=float)), torque,
+                                   omega)
         actions = self.torque_action(torque, omega)
         return (actions[0] if single else actions), integral
+
+    def shape_torque(self, obs: np.ndarray, torque: np.ndarray, omega_m: np.ndarray):
+        """The command served for the speed loop's ``torque`` (N·m) at motor speeds ω_m
+        (rad/s), rows of ``obs`` (n_envs, obs): the speed loop's own here; a subclass may
+        compensate it (:class:`RippleCompensatedPolicy`)."""
+        return torque
 
     def speed_loop(self, observation, state=None, episode_start=None):
         """The PI speed loop alone: the torque commands (N·m, within :meth:`torque_limits`),
@@ -415,14 +423,10 @@ class RippleCompensatedPolicy(TwoDofPolicy):
         self._isin, self._icos = (self.env.obs_fields.index(n)
                                   for n in ("angle_sin", "angle_cos"))
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """As :meth:`TwoDofPolicy.predict`, the command compensated before it is served."""
-        single = np.ndim(observation) == 1
-        obs = np.atleast_2d(np.asarray(observation, dtype=float))
-        torque, omega, integral = self.speed_loop(obs, state, episode_start)
+    def shape_torque(self, obs: np.ndarray, torque: np.ndarray, omega_m: np.ndarray):
+        """T* − δ(φ, ω, T*), φ the stroke phase of the observed rotor angle."""
         phase = np.arctan2(obs[:, self._isin], obs[:, self._icos]) % (2.0 * math.pi)
-        actions = self.torque_action(torque - self.ripple.deviation(phase, omega, torque), omega)
-        return (actions[0] if single else actions), integral
+        return torque - self.ripple.deviation(phase, omega_m, torque)
 
 
 def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:

@@ -181,6 +181,8 @@ class ResidualController:
             action, state = self.base.predict(observation, state, episode_start)
             return augment(observation, action), action, state
         torque, omega, state = self.base.speed_loop(observation, state, episode_start)
+        torque = self.base.shape_torque(np.atleast_2d(np.asarray(observation, dtype=float)),
+                                        torque, omega)  # e.g. a ripple compensation
         proposal = torque[:, None] / self.torque_max
         if np.ndim(observation) == 1:
             return augment(observation, proposal[0]), (torque[0], omega[0]), state
