@@ -487,7 +487,8 @@ class FeedforwardPPolicy:
 
 class Baseline(Protocol):
     """A controller class of :data:`BASELINES`: ``cls(env)`` makes one for ``env``, which must be
-    made with the env arguments ``cls.env_kwargs``."""
+    made with the env arguments ``cls.env_kwargs``; the table-served ones take ``tables=`` too
+    (the control tables of the env's plant)."""
 
     env_kwargs: dict
 

@@ -15,6 +15,7 @@ folder or a plain SB3 file (:func:`find_model`).
 from __future__ import annotations
 
 import csv
+import inspect
 import json
 import math
 import os
@@ -26,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import ev_srm_env  # noqa: F401  (registers EVSRM-v0 and EVSRM-v1)
+from ev_srm_env.reference import Scenario
 
 from .baselines import BASELINES
 from .residual import Residual, ResidualController
@@ -59,7 +61,7 @@ METRICS = {
 """The metrics of :func:`episode_metrics`, with the headers of the table."""
 
 
-def make_env(policy: str | type | None = None, scenario: str = "paper_cycle",
+def make_env(policy: str | type | None = None, scenario: str | Scenario = "paper_cycle",
              **env_kwargs) -> gym.Env:
     """``gymnasium.make("EVSRM-v1", scenario=...)`` with the env arguments a baseline needs
     (its ``env_kwargs``: angles, braking) under the caller's ``env_kwargs``; ``policy`` is a
@@ -424,13 +426,22 @@ def baseline_name(spec) -> str | None:
     return None
 
 
-def make_policy(spec, env: gym.Env | None):
+def make_policy(spec, env: gym.Env | None, tables=None):
     """A policy for ``env`` from a baseline name (any case), ``"agent"`` (the shipped trained
     agent), a model file or run folder (:func:`find_model`), an object with ``predict`` or a
-    callable."""
+    callable. A baseline serves its commands from ``tables``
+    (:class:`~ev_srm_env.steady_state.ControlTables` of the env's plant; default the shipped
+    ones of the default preset)."""
     name = baseline_name(spec)
     if name:
-        return BASELINES[name](env)
+        if tables is None:
+            return BASELINES[name](env)
+        if "tables" not in inspect.signature(BASELINES[name]).parameters:
+            raise ValueError(f"the baseline {name!r} takes no tables (the env serves its "
+                             f"commands: pass env_kwargs control_tables instead)")
+        return cast(Any, BASELINES[name])(env, tables=tables)
+    if tables is not None:
+        raise ValueError(f"tables are for a baseline, not for {spec!r}")
     if isinstance(spec, str) and spec.lower() == "agent":
         return SB3Policy(SHIPPED_AGENT)
     if isinstance(spec, (str, os.PathLike)):
@@ -519,19 +530,21 @@ def sign_changes(i_ref: np.ndarray) -> float:
     return float(100.0 * np.mean(s[1:] * s[:-1] < 0))
 
 
-def evaluate(policy, scenario: str = "paper_cycle", seeds: Sequence[int] = (0,),
-             env_kwargs: dict | None = None,
-             progress=None) -> tuple[dict[str, Any], list[dict]]:
-    """``policy`` (see :func:`make_policy`) on ``scenario`` for each seed. Returns the metrics
-    averaged over the seeds (``t98`` per step, averaged over seeds; ``faults`` counted) and the
-    records. ``progress``: an object with tqdm's ``update(n)``, told of each episode done."""
+def evaluate(policy, scenario: str | Scenario = "paper_cycle", seeds: Sequence[int] = (0,),
+             env_kwargs: dict | None = None, progress=None,
+             tables=None) -> tuple[dict[str, Any], list[dict]]:
+    """``policy`` (see :func:`make_policy`) on ``scenario`` (a name or a
+    :class:`~ev_srm_env.reference.Scenario`) for each seed. Returns the metrics averaged over
+    the seeds (``t98`` per step, averaged over seeds; ``faults`` counted) and the records.
+    ``progress``: an object with tqdm's ``update(n)``, told of each episode done. ``tables``:
+    a baseline's control tables (for a plant of other ``env_kwargs["params"]``)."""
     if not seeds:
         raise ValueError("seeds must name at least one seed")
     if baseline_name(policy):
         env = make_env(policy, scenario, **(env_kwargs or {}))
-        pol = make_policy(policy, env)
+        pol = make_policy(policy, env, tables)
     else:  # a model brings the env arguments it was trained with (and its wrappers)
-        pol = make_policy(policy, None)
+        pol = make_policy(policy, None, tables)
         if getattr(pol, "controller", None) is not None:
             pol.controller.check_env_kwargs(pol.env_kwargs, env_kwargs or {})
         env = make_env(None, scenario, **{**getattr(pol, "env_kwargs", {}), **(env_kwargs or {})})

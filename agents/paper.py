@@ -32,13 +32,30 @@ class Claim(NamedTuple):
     text: str
     holds: bool
     evidence: str
+    margin: float
+    """By how much it holds: the smallest of its conditions' relative margins (each the share
+    by which a quantity beats its threshold, e.g. (t_normal − t_proposed)/t_normal); > 0
+    exactly when it holds."""
 
 
-def run_experiments(seeds=(0,), progress=None) -> dict[tuple[str, str], tuple[dict, list[dict]]]:
+def _claim(number: int, text: str, margins, evidence: str) -> Claim:
+    margin = float(min(m if m == m else -math.inf for m in margins))  # NaN (inf/inf): fails
+    return Claim(number, text, margin > 0.0, evidence, margin)
+
+
+def run_experiments(seeds=(0,), progress=None, params=None, tables: ControlTables | None = None,
+                    cruise: float = CRUISE) -> dict[tuple[str, str], tuple[dict, list[dict]]]:
     """Both baselines on both paper scenarios: ``{(policy, scenario): (metrics, records)}``.
     ``progress``: as :func:`agents.evaluate.evaluate`'s (told of each of the 4 × ``len(seeds)``
-    episodes)."""
-    return {(pol, sc): evaluate(pol, sc, seeds=seeds, progress=progress)
+    episodes). A variant of the plant: its ``params`` (:class:`~ev_srm_env.params.PlantParams`)
+    with the control ``tables`` built for it, and ``paper_braking``'s ``cruise`` speed (m/s)."""
+    from ev_srm_env.reference import paper_braking
+
+    env_kwargs = {} if params is None else {"params": params}
+    scenarios = {"paper_cycle": "paper_cycle",
+                 "paper_braking": "paper_braking" if cruise == CRUISE else paper_braking(cruise)}
+    return {(pol, sc): evaluate(pol, scenarios[sc], seeds=seeds, env_kwargs=env_kwargs,
+                                progress=progress, tables=tables)
             for sc in SCENARIOS for pol in POLICIES}
 
 
@@ -62,10 +79,11 @@ def constant_power_ratio(res, fraction: float = 0.8) -> float:
     return float(speeds.max() / speeds.min())
 
 
-def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0) -> list[Claim]:
+def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
+                 cruise: float = CRUISE) -> list[Claim]:
     """The paper's seven claims (sections 3.1 and 3.2) on the records of
-    :func:`run_experiments` (those of its ``seed_index``-th seed) and on the steady-state
-    ``tables``."""
+    :func:`run_experiments` (those of its ``seed_index``-th seed, ``paper_braking`` at its
+    ``cruise`` speed, m/s) and on the steady-state ``tables``, each with its margin."""
     rec = {key: recs[seed_index] for key, (_, recs) in runs.items()}
     met = {key: episode_metrics(r) for key, r in rec.items()}
     fc, lc = rec["fixed", "paper_cycle"], rec["lut", "paper_cycle"]
@@ -74,15 +92,15 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0) -> list
 
     t98_f = dict(met["fixed", "paper_cycle"]["t98"])
     t98_l = dict(met["lut", "paper_cycle"]["t98"])
-    claims.append(Claim(1, "the proposed controller accelerates faster (98 % of each step)",
-                        all(t98_l[lv] < t98_f[lv] for lv in (0.3, 0.6)),
+    claims.append(_claim(1, "the proposed controller accelerates faster (98 % of each step)",
+                         [1.0 - t98_l[lv] / t98_f[lv] for lv in (0.3, 0.6)],
                         "; ".join(f"{lv} m/s in {t98_l[lv]:.3f} s vs {t98_f[lv]:.3f} s"
                                   for lv in (0.3, 0.6))))
 
     top = {name: float(r["v"][_at(r, 3.5):_at(r, 7.0)].max()) for name, r in (("f", fc),
                                                                               ("l", lc))}
-    claims.append(Claim(2, "it reaches a higher vehicle velocity; the normal one cannot reach "
-                           "0.6 m/s", top["l"] >= 0.98 * 0.6 > top["f"],
+    claims.append(_claim(2, "it reaches a higher vehicle velocity; the normal one cannot reach "
+                            "0.6 m/s", [top["l"] / (0.98 * 0.6) - 1.0, 1.0 - top["f"] / 0.6],
                         f"top speed over 3.5–7 s {top['l']:.3f} vs {top['f']:.3f} m/s"))
 
     # the first acceleration: both at the 6 A limit from rest
@@ -92,41 +110,44 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0) -> list
     six = [int(np.argmin(np.abs(tables.fixed.speed_rpm - s))) for s in (300.0, 600.0)]
     sweep_ratio = [float(tables.proposed.torque[s, :, -1].max() / tables.fixed.torque[s, 0, -1])
                    for s in six]
-    claims.append(Claim(3, "more motor torque with the same phase current (steady state at the "
-                           "same i_ref; in the cycle's first acceleration, with less)",
-                        torque["l"] > 1.1 * torque["f"] and peak["l"] <= peak["f"]
-                        and min(sweep_ratio) > 2.0,
+    claims.append(_claim(3, "more motor torque with the same phase current (steady state at the "
+                            "same i_ref; in the cycle's first acceleration, with less)",
+                         [torque["l"] / (1.1 * torque["f"]) - 1.0,
+                          1e-9 + 1.0 - peak["l"] / peak["f"], min(sweep_ratio) / 2.0 - 1.0],
                         f"first acceleration at i_ref {peak['l']:.2f} vs {peak['f']:.2f} A: mean "
                         f"torque {torque['l']:.3f} vs {torque['f']:.3f} N·m; steady state at 6 A:"
                         f" ×{sweep_ratio[0]:.1f} at 300 rpm, ×{sweep_ratio[1]:.1f} at 600 rpm"))
 
     dist = (met["lut", "paper_cycle"]["distance"], met["fixed", "paper_cycle"]["distance"])
-    claims.append(Claim(4, "greater distance over the cycle", dist[0] > dist[1],
+    claims.append(_claim(4, "greater distance over the cycle", [dist[0] / dist[1] - 1.0],
                         f"{dist[0]:.3f} vs {dist[1]:.3f} m"))
 
     cpsr = (constant_power_ratio(tables.proposed), constant_power_ratio(tables.fixed))
     peak_p = (envelope(tables.proposed)[1].max(), envelope(tables.fixed)[1].max())
-    claims.append(Claim(5, "an extended constant-power region on the torque/power–speed envelope",
-                        cpsr[0] > 2 * cpsr[1],
+    claims.append(_claim(5, "an extended constant-power region on the torque/power–speed envelope",
+                         [cpsr[0] / (2 * cpsr[1]) - 1.0],
                         f"speed range at ≥ 80 % of peak power ×{cpsr[0]:.2f} vs ×{cpsr[1]:.2f} "
                         f"(peak power {peak_p[0]:.0f} vs {peak_p[1]:.0f} W)"))
 
     sag = {name: float(np.mean(r["v"][_at(r, 6.0):_at(r, 10.0)])) for name, r in (("f", fb),
                                                                                  ("l", lb))}
-    claims.append(Claim(6, "it holds the cruise speed under the extra 60 N load; the normal one "
-                           "sags", abs(sag["l"] - CRUISE) < 0.01 and sag["f"] < CRUISE - 0.03,
-                        f"mean speed over 6–10 s {sag['l']:.3f} vs {sag['f']:.3f} m/s "
-                        f"(reference {CRUISE})"))
+    claims.append(_claim(6, "it holds the cruise speed under the extra 60 N load; the normal one "
+                            "sags", [1.0 - abs(sag["l"] - cruise) / 0.01,
+                                     (cruise - 0.03 - sag["f"]) / 0.03],
+                         f"mean speed over 6–10 s {sag['l']:.3f} vs {sag['f']:.3f} m/s "
+                         f"(reference {cruise:g})"))
 
     v10 = {name: float(r["v"][_at(r, 10.0) - 1]) for name, r in (("f", fb), ("l", lb))}
     brake = {name: time_to(r, 10.0, lambda v, n=name: v < 0.5 * v10[n])
              for name, r in (("f", fb), ("l", lb))}
-    back = {name: time_to(r, 14.0, lambda v: v >= 0.98 * CRUISE) for name, r in (("f", fb),
+    back = {name: time_to(r, 14.0, lambda v: v >= 0.98 * cruise) for name, r in (("f", fb),
                                                                                  ("l", lb))}
-    claims.append(Claim(7, "it responds faster to the shifted angle and re-accelerates faster "
-                           "when it ends", brake["l"] < brake["f"] and back["l"] < back["f"],
-                        f"speed halved {brake['l']:.3f} vs {brake['f']:.3f} s after the shift; "
-                        f"98 % of {CRUISE} m/s {back['l']:.3f} vs {back['f']:.3f} s after it ends"))
+    claims.append(_claim(7, "it responds faster to the shifted angle and re-accelerates faster "
+                            "when it ends", [1.0 - brake["l"] / brake["f"],
+                                             1.0 - back["l"] / back["f"]],
+                         f"speed halved {brake['l']:.3f} vs {brake['f']:.3f} s after the shift; "
+                         f"98 % of {cruise:g} m/s {back['l']:.3f} vs {back['f']:.3f} s after it "
+                         f"ends"))
     return claims
 
 

@@ -100,12 +100,13 @@ class RippleMap(NamedTuple):
 
     def check(self, env) -> RippleMap:
         """``self``, or ValueError if ``env``'s plant or control period is not the map's."""
-        from ev_srm_env.steady_state import control_fingerprint
+        from ev_srm_env.steady_state import fingerprint_matches
 
         base = env.unwrapped
-        if abs(base.control_dt - self.control_dt) > 1e-12 or not np.allclose(
-                control_fingerprint(base.plant), self.fingerprint, rtol=1e-12, atol=0.0):
-            raise ValueError("the ripple map was fitted on another motor, converter or control "
+        if abs(base.control_dt - self.control_dt) > 1e-12 or not fingerprint_matches(
+                base.plant, self.fingerprint):
+            raise ValueError("the ripple map was fitted on another motor, converter, losses or "
+                             "control "
                              "period than this env's: refit it (python scripts/fit_ripple.py)")
         return self
 

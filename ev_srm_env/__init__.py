@@ -12,8 +12,9 @@ integral as well; ``obs_version=2`` adds the measured rotor angle's phase within
 
 from gymnasium.envs.registration import register, registry
 
+from .faults import fault_word
 from .magnetics import MagneticTables, tables_from_file, tables_from_motor
-from .params import PRESETS, PlantParams, get_preset, paper_1hp_8_6
+from .params import PRESETS, LossParams, PlantParams, get_preset, paper_1hp_8_6
 from .plant import PeriodResult, Plant
 from .warmup import warmup
 
@@ -30,10 +31,12 @@ if "EVSRM-v1" not in registry:  # v0 with the reference acceleration and error i
 
 __all__ = [
     "PRESETS",
+    "LossParams",
     "MagneticTables",
     "PeriodResult",
     "Plant",
     "PlantParams",
+    "fault_word",
     "get_preset",
     "paper_1hp_8_6",
     "tables_from_file",

@@ -211,9 +211,15 @@ class EVSRMEnv(gym.Env):
     (:func:`~ev_srm_env.reference.random_scenario`), and with ``randomize`` the switches
     ``grade`` and ``load`` (random grade and extra-load events), ``shift`` (angle-shift events
     of 5–35°, a position-sensor offset as in ``paper_braking``), ``mass`` (×0.8–1.2) and
-    ``wind`` (head-wind ±3 m/s), all from ``np_random``. ``random_drive`` (a share in [0, 1],
-    default 0) replaces that share of its segments with regulation-like drives (a training
-    option: see :func:`~ev_srm_env.reference.random_scenario`).
+    ``wind`` (head-wind ±3 m/s), all from ``np_random``, and ``fault`` (in half the profiles
+    one phase fails for good: open, a switch stuck off or stuck on; :mod:`ev_srm_env.faults`).
+    A scenario's phase faults are in force from their times on; ``info["phase_faults"]``
+    reports the word in force during the step (not observed: detecting a fault is the
+    controller's task), and ``info`` carries the step's energies ``e_dc``, ``e_cu`` and, with
+    :class:`~ev_srm_env.params.LossParams`, ``e_device`` and ``e_iron`` (J).
+    ``random_drive`` (a share in [0, 1], default 0) replaces that share of its segments with
+    regulation-like drives (a training option: see
+    :func:`~ev_srm_env.reference.random_scenario`).
 
     ## Episode End
 
@@ -254,6 +260,11 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
+    * Options without a new id (no default changed): the ``fault`` randomisation and scenario
+      phase faults, ``info["phase_faults"]``, ``info["e_device"]`` and ``info["e_iron"]``
+      (:class:`~ev_srm_env.params.LossParams`), and plants with pole arcs
+      (``MotorParams.beta_s``, ``beta_r``). Control tables saved before carry a shorter
+      fingerprint and are refused: rebuild them (``python scripts/build_lut.py``).
     * ``obs_version=2`` (an option of both ids; no default changed, so no new id): v1's
       observation with ``angle_sin`` and ``angle_cos`` at indices 14–15 (the previous action
       moves to 16–).
@@ -483,7 +494,11 @@ class EVSRMEnv(gym.Env):
         v_ref = speed(times)
         accel = (speed(times + self.control_dt) - v_ref) / self.control_dt
         self._schedule = np.column_stack([v_ref, *(speed(times + p) for p in self.preview),
-                                          *self.scenario.disturbances(times), accel])
+                                          *self.scenario.disturbances(times), accel,
+                                          self.scenario.faults_at(times)])
+        if self.scenario.faulted and self.scenario.fault.max() >= 4 ** self.plant.phases:
+            raise ValueError(f"the scenario's phase faults name a phase beyond this motor's "
+                             f"{self.plant.phases} (fault words {self.scenario.fault.tolist()})")
 
     # --- conversions ------------------------------------------------------------------------
     def action_to_physical(self, action) -> PhysicalAction:
@@ -556,7 +571,7 @@ class EVSRMEnv(gym.Env):
         rng = self.np_random
         if self.random:
             self.scenario = random_scenario(rng, self.episode_s, randomize=self.randomize,
-                                            drive=self.random_drive)
+                                            drive=self.random_drive, phases=self.plant.phases)
             self._set_limits()
             veh = self.base_params.vehicle
             if "mass" in self.randomize or "wind" in self.randomize:
@@ -577,7 +592,7 @@ class EVSRMEnv(gym.Env):
         self._history, self._trace = [], None
         if self._dashboard is not None:
             self._dashboard.restart(self.scenario.duration)
-        return self._observation(), self._info(None, self._schedule[0].tolist()[4:7])
+        return self._observation(), self._info(None, self._schedule[0])
 
     def step(self, action):
         if self._steps < 0:
@@ -586,7 +601,7 @@ class EVSRMEnv(gym.Env):
             raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
                                "before step()")
         a = self._check_action(action)
-        applied = self._schedule[self._steps].tolist()[4:7]  # in force during this step
+        applied = self._schedule[self._steps]  # the disturbances in force during this step
         plant = self.plant
         trace = (np.zeros((-(-self.n_sub // 10), L.trace_width(plant.phases))) if self.render_mode
                  else plant._no_trace)
@@ -603,7 +618,7 @@ class EVSRMEnv(gym.Env):
         info = self._info(fault, applied)
         y = self._y
         theta_on, theta_off, i_ref, t_cmd = self._phys.tolist()
-        f_load, offset, grade = applied
+        f_load, offset, grade = applied[L.S_F_LOAD:L.S_GRADE + 1].tolist()
         self._history.append((self._time, info["v"], info["v_ref"], theta_on, theta_off, i_ref,
                               y[L.Y_T_MEAN], info["t_e_ripple"], y[L.Y_I_RMS], y[L.Y_I_PEAK],
                               y[L.Y_E_DC], y[L.Y_E_CU], info["distance"], f_load, offset / DEG,
@@ -640,23 +655,25 @@ class EVSRMEnv(gym.Env):
                 self._obs)
         return self._obs.copy()
 
-    def _info(self, fault: str | None, applied) -> dict[str, Any]:
-        """Physical quantities now, the fault if any, and the disturbances ``applied`` (extra
-        load N, angle shift rad, grade rad) during the step just taken (at reset: the first)."""
-        f_load, offset, grade = applied
+    def _info(self, fault: str | None, applied: np.ndarray) -> dict[str, Any]:
+        """Physical quantities now, the fault if any, and the disturbances of the schedule row
+        ``applied`` (extra load N, angle shift rad, grade rad, the phase-fault word) during the
+        step just taken (at reset: the first)."""
+        f_load, offset, grade = applied[L.S_F_LOAD:L.S_GRADE + 1].tolist()
         info: dict[str, Any] = {"time": self._time, "v": self.plant.v,
                                 "v_ref": float(self._schedule[self._row, 0]),
                                 "omega_m": self.plant.omega_m,
                                 "distance": float(self._ep[L.E_DISTANCE]),
                                 "fault": fault, "f_load": f_load, "offset_deg": offset / DEG,
-                                "grade": grade}
+                                "grade": grade, "phase_faults": int(applied[L.S_FAULTS])}
         if self._stepped:
             theta_on, theta_off, i_ref, t_cmd = self._phys.tolist()
             y = self._y.tolist()
             info.update(theta_on_deg=theta_on, theta_off_deg=theta_off, i_ref=i_ref, t_cmd=t_cmd,
                         t_e_mean=y[L.Y_T_MEAN], t_e_ripple=y[L.Y_T_MAX] - y[L.Y_T_MIN],
                         i_rms=y[L.Y_I_RMS], i_peak=y[L.Y_I_PEAK], e_dc=y[L.Y_E_DC],
-                        e_cu=y[L.Y_E_CU], distance_step=y[L.Y_DIST])
+                        e_cu=y[L.Y_E_CU], e_device=y[L.Y_E_DEVICE], e_iron=y[L.Y_E_IRON],
+                        distance_step=y[L.Y_DIST])
         return info
 
     # --- rendering ---------------------------------------------------------------------------

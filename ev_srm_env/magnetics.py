@@ -7,9 +7,10 @@ so it also needs the inverse i(θ, ψ). Angles are electrical positions within o
 
 Analytic model (the default)
 ----------------------------
-With x ∈ [0, 1] the normalised distance from the unaligned position (x = θ/θ_a before aligned,
-(period − θ)/θ_a after it, θ_a = period/2) and f(x) = 3x² − 2x³ (0 unaligned, 1 aligned, flat at
-both), K1 = ψ_m − L_sat·I_m and K2 = (L_d − L_sat)/K1::
+With f(θ) the shape function of the pole geometry (:func:`shape_function`: 0 over the unaligned
+zone, rising over the overlap of the stator and rotor pole arcs, 1 over the aligned zone; with
+the default arcs of half the period, f = 3x² − 2x³ of x = θ/θ_a before aligned, (period − θ)/θ_a
+after it, θ_a = period/2), K1 = ψ_m − L_sat·I_m and K2 = (L_d − L_sat)/K1::
 
     ψ(θ, i)  = L_q·i + f·[(L_sat − L_q)·i + K1·(1 − e^(−K2·i))]
     W'(θ, i) = ∫₀ⁱ ψ di = ½·L_q·i² + f·G(i),  G(i) = ½(L_sat − L_q)·i² + K1·[i − (1 − e^(−K2·i))/K2]
@@ -113,14 +114,28 @@ class MagneticTables(NamedTuple):
 
 # --- analytic model ---------------------------------------------------------------------------
 
-def shape_function(theta: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """f(θ) = 3x² − 2x³ (-) and df/dθ (1/rad) at angles ``theta`` (rad), any real value."""
+def shape_function(theta: np.ndarray, period: float,
+                   arcs: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """f(θ) (-) and df/dθ (1/rad) at angles ``theta`` (rad), any real value, for a machine of
+    electrical ``period`` (rad) with stator and rotor pole ``arcs`` (β_s, β_r) (rad; default
+    half the period each).
+
+    The poles start to overlap at θ_1 = θ_a − (β_s + β_r)/2 from unaligned and overlap fully at
+    θ_2 = θ_a − |β_s − β_r|/2 (θ_a = period/2, aligned): f = 0 over the unaligned zone
+    [0, θ_1], rises as u = (θ − θ_1)/(θ_2 − θ_1) through 3u² − 2u³ (the overlap ramp, its
+    corners rounded as fringing rounds them) and is 1 over the aligned zone [θ_2, θ_a],
+    mirrored after aligned. Half-period arcs leave no flat zones: f = 3x² − 2x³ over the
+    whole half period, x = θ/θ_a.
+    """
     theta_a = 0.5 * period
+    beta_s, beta_r = (theta_a, theta_a) if arcs is None else arcs
+    th1 = theta_a - 0.5 * (beta_s + beta_r)
+    ramp = (theta_a - 0.5 * abs(beta_s - beta_r)) - th1
     th = np.mod(np.asarray(theta, dtype=float), period)
     before = th <= theta_a
-    x = np.where(before, th, period - th) / theta_a
+    x = np.clip((np.where(before, th, period - th) - th1) / ramp, 0.0, 1.0)
     f = 3.0 * x ** 2 - 2.0 * x ** 3
-    df = 6.0 * x * (1.0 - x) * np.where(before, 1.0, -1.0) / theta_a
+    df = 6.0 * x * (1.0 - x) * np.where(before, 1.0, -1.0) / ramp
     return f, df
 
 
@@ -132,7 +147,7 @@ def _k1_k2(motor: MotorParams) -> tuple[float, float]:
 def flux_linkage(theta, i, motor: MotorParams) -> np.ndarray:
     """ψ(θ, i) (Wb) of the analytic model; ``theta`` (rad), ``i`` (A) ≥ 0, broadcast."""
     k1, k2 = _k1_k2(motor)
-    f, _ = shape_function(theta, motor.period)
+    f, _ = shape_function(theta, motor.period, motor.pole_arcs)
     i = np.asarray(i, dtype=float)
     return motor.l_q * i + f * ((motor.l_sat - motor.l_q) * i + k1 * -np.expm1(-k2 * i))
 
@@ -145,14 +160,14 @@ def _g_of_i(i, motor: MotorParams) -> np.ndarray:
 
 def coenergy(theta, i, motor: MotorParams) -> np.ndarray:
     """W'(θ, i) = ∫₀ⁱ ψ di (J) of the analytic model; ``theta`` (rad), ``i`` (A)."""
-    f, _ = shape_function(theta, motor.period)
+    f, _ = shape_function(theta, motor.period, motor.pole_arcs)
     i = np.asarray(i, dtype=float)
     return 0.5 * motor.l_q * i ** 2 + f * _g_of_i(i, motor)
 
 
 def static_torque(theta, i, motor: MotorParams) -> np.ndarray:
     """T(θ, i) = ∂W'/∂θ (N·m) of the analytic model; ``theta`` (rad), ``i`` (A)."""
-    _, df = shape_function(theta, motor.period)
+    _, df = shape_function(theta, motor.period, motor.pole_arcs)
     return df * _g_of_i(i, motor)
 
 

@@ -12,8 +12,14 @@ Default preset :func:`paper_1hp_8_6`
   eq 8 with N_m,max = 600 rpm and v_max = 0.6 m/s: GR = π·600·0.1 / (30·0.6) = 10.47.
 * Motor: a 1 HP class 4-phase 8/6 SRM (R = 2.15 Ω, L_q = 15 mH, L_d = 0.30 H, L_sat = 5 mH,
   I_m = 6 A, ψ_m = 0.29 Wb, J = 0.004 kg·m², B = 5e-4 N·m·s/rad). With the magnetisation model of
-  :mod:`ev_srm_env.magnetics` these give a peak static torque of 3.30 N·m at 6 A, the published
-  finite-element figure (≈ 3.3 N·m) of a 1 HP 8/6 machine.
+  :mod:`ev_srm_env.magnetics` these give a peak static torque of 3.30 N·m at 6 A. The paper
+  gives none of these values: they are assumed, chosen so that the machine's torque and
+  inductance ratio L_d/L_q = 20 are those of a small 8/6 machine and the paper's claims hold at
+  24 V (the sensitivity study, ``python scripts/sensitivity.py``, states how far they hold).
+  The pole arcs default to half the period each (no flat inductance zones), the profile this
+  calibration was made with; literature-typical 8/6 arcs (β_s ≈ 21°, β_r ≈ 23°, inside
+  Lawrenson's feasible triangle β_s ≥ stroke, β_r ≥ β_s, β_s + β_r ≤ 2π/N_r) give an 8° flat
+  unaligned zone, with which the calibration fails (the study's ``arcs`` rows).
   "1 HP" is the paper's label for the machine class, not this model's rating: on the paper's
   50 kg vehicle at up to 0.6 m/s (600 rpm) the drive delivers at most about 110 W of shaft
   power, a seventh of 1 HP (746 W): the largest period-mean T_e·ω_m of the look-up-table
@@ -119,6 +125,18 @@ class MotorParams(NamedTuple):
     """Rotor inertia J (kg·m²), eq 14."""
     b_m: float = 5e-4
     """Rotor viscous friction (N·m·s/rad), the K·ω_m term of eq 14."""
+    beta_s: float = math.pi / 6
+    """Stator pole arc β_s (rad). With ``beta_r`` it sets the inductance profile's zones
+    (:func:`ev_srm_env.magnetics.shape_function`): unaligned flat over θ_a − (β_s + β_r)/2, the
+    overlap ramp, aligned flat over |β_s − β_r|. The default, 30° = half the 8/6 machine's
+    period like ``beta_r``, leaves no flat zone (the profile of the calibration)."""
+    beta_r: float = math.pi / 6
+    """Rotor pole arc β_r (rad); see ``beta_s``."""
+
+    @property
+    def pole_arcs(self) -> tuple[float, float]:
+        """(β_s, β_r) (rad)."""
+        return self.beta_s, self.beta_r
 
     @property
     def period(self) -> float:
@@ -155,6 +173,13 @@ class MotorParams(NamedTuple):
                  f"> l_sat·i_m = {self.l_sat * self.i_m} Wb (K1 > 0)", self.psi_m)
         _require(self.j_m > 0, n + "j_m", "> 0 kg·m²", self.j_m)
         _require(self.b_m >= 0, n + "b_m", "≥ 0 N·m·s/rad", self.b_m)
+        for field in ("beta_s", "beta_r"):
+            value = getattr(self, field)
+            _require(0 < value <= self.period, n + field, f"in (0, {self.period:.6g}] rad (one "
+                     f"rotor pole pitch)", value)
+        _require(self.beta_s + self.beta_r <= self.period * (1 + 1e-12), n + "beta_s + beta_r",
+                 f"≤ the rotor pole pitch {self.period:.6g} rad (the poles may not overlap at the"
+                 f" unaligned position)", self.beta_s + self.beta_r)
         return self
 
 
@@ -247,6 +272,55 @@ class VehicleParams(NamedTuple):
         return self
 
 
+class LossParams(NamedTuple):
+    """Losses beyond the paper, off by default (the paper's model has neither).
+
+    * Converter conduction: the forward voltages of the switches and diodes in the current's
+      path (:mod:`ev_srm_env.kernels.converter`), booked as ``e_device``. Typical values for the
+      MOSFETs or IGBTs and fast diodes of a 24 V, 6 A drive are 0.5–1.5 V (a MOSFET's
+      R_ds,on·i, an IGBT's V_ce,sat; the diodes' V_F); the drop is a constant, not R_ds,on·i.
+    * Iron (core) loss: a conductance G_fe across each phase's magnetising branch, so the core
+      draws G_fe·(dψ/dt)² per phase, the eddy-current term of the Steinmetz-type (Bertotti)
+      loss model p = k_e·(dB/dt)² per unit volume with B = ψ/(N·A): G_fe = k_e·V_fe/(N·A)²
+      (:func:`eddy_conductance`). Booked as ``e_iron``. It follows each phase's flux waveform,
+      which in an SRM is far from sinusoidal, and so charges the fast flux changes of chopping
+      and demagnetisation. The hysteresis term (∝ B_peak^α per cycle) and excess loss are not
+      modelled; nor is the iron loss's share in the pole yokes of neighbouring phases.
+    """
+
+    v_switch: float = 0.0
+    """Forward voltage of one conducting switch V_sw (V); 0 in the paper's model."""
+    v_diode: float = 0.0
+    """Forward voltage of one conducting diode V_d (V); 0 in the paper's model."""
+    g_fe: float = 0.0
+    """Core-loss conductance G_fe per phase (S); 0 (no iron loss) in the paper's model."""
+
+    @property
+    def enabled(self) -> bool:
+        """Whether any loss is switched on."""
+        return any(x != 0.0 for x in self)
+
+    def check(self) -> LossParams:
+        _check_finite(self)
+        n = "LossParams."
+        for field in ("v_switch", "v_diode"):
+            value = getattr(self, field)
+            _require(0.0 <= value <= 10.0, n + field, "in [0, 10] V", value)
+        _require(0.0 <= self.g_fe <= 1.0, n + "g_fe", "in [0, 1] S (R_fe ≥ 1 Ω)", self.g_fe)
+        return self
+
+
+def eddy_conductance(k_e: float, core_volume: float, turns: float, pole_area: float) -> float:
+    """Core-loss conductance G_fe (S) of :class:`LossParams` from the eddy-current coefficient
+    ``k_e`` (W·s²/(T²·m³): p = k_e·(dB/dt)²), the iron volume ``core_volume`` (m³) the phase's
+    flux passes, its ``turns`` (-) and the ``pole_area`` (m²) the flux crosses:
+    G_fe·(dψ/dt)² = k_e·V·(dB/dt)² with ψ = N·A·B."""
+    for name, value in (("k_e", k_e), ("core_volume", core_volume), ("turns", turns),
+                        ("pole_area", pole_area)):
+        _require(math.isfinite(value) and value > 0.0, "eddy_conductance: " + name, "> 0", value)
+    return k_e * core_volume / (turns * pole_area) ** 2
+
+
 class SimParams(NamedTuple):
     """Numerical settings: the sub-step and the sizes of the magnetic tables."""
 
@@ -286,12 +360,13 @@ class PlantParams(NamedTuple):
     drivetrain: DrivetrainParams = DrivetrainParams()
     vehicle: VehicleParams = VehicleParams()
     sim: SimParams = SimParams()
+    losses: LossParams = LossParams()
 
     def check(self) -> PlantParams:
         """Check every field and the numerical resolution of the hysteresis band."""
-        cls: Any  # mypy joins the five classes into one without check(); each has its own
+        cls: Any  # mypy joins the six classes into one without check(); each has its own
         for sub, cls in zip(self, (MotorParams, ConverterParams, DrivetrainParams, VehicleParams,
-                                   SimParams), strict=True):
+                                   SimParams, LossParams), strict=True):
             if not isinstance(sub, cls):
                 raise ValueError(f"PlantParams field must be a {cls.__name__}, got {sub!r}")
             sub.check()
@@ -314,6 +389,10 @@ class PlantParams(NamedTuple):
                 f"SimParams.dt = {self.sim.dt} s is too coarse for u_dc = {self.converter.u_dc} V:"
                 f" one sub-step moves the current by {di_step:.3g} A, more than half the "
                 f"{self.converter.band} A hysteresis band; use dt ≤ {dt_ok:.3g} s")
+        drop = max(2 * self.losses.v_switch, 2 * self.losses.v_diode)
+        if drop >= 0.5 * self.converter.u_dc:
+            raise ValueError(f"LossParams: the drops of two devices ({drop:g} V) must stay below "
+                             f"half the bus voltage u_dc = {self.converter.u_dc} V")
         return self
 
     @property
@@ -348,14 +427,16 @@ def paper_1hp_8_6() -> PlantParams:
 def srm_6_4_3ph() -> PlantParams:
     """An illustrative 3-phase 6/4 SRM (30° stroke) on the paper's vehicle; not calibrated."""
     motor = MotorParams(phases=3.0, stator_poles=6.0, rotor_poles=4.0, r_s=1.8, l_q=12e-3,
-                        l_d=0.25, l_sat=5e-3, i_m=6.0, psi_m=0.26, j_m=0.004, b_m=5e-4)
+                        l_d=0.25, l_sat=5e-3, i_m=6.0, psi_m=0.26, j_m=0.004, b_m=5e-4,
+                        beta_s=math.pi / 4, beta_r=math.pi / 4)
     return _assemble(motor, ConverterParams(), VehicleParams())
 
 
 def srm_12_8_3ph() -> PlantParams:
     """An illustrative 3-phase 12/8 SRM (15° stroke) on the paper's vehicle; not calibrated."""
     motor = MotorParams(phases=3.0, stator_poles=12.0, rotor_poles=8.0, r_s=1.6, l_q=10e-3,
-                        l_d=0.22, l_sat=5e-3, i_m=6.0, psi_m=0.21, j_m=0.004, b_m=5e-4)
+                        l_d=0.22, l_sat=5e-3, i_m=6.0, psi_m=0.21, j_m=0.004, b_m=5e-4,
+                        beta_s=math.pi / 8, beta_r=math.pi / 8)
     return _assemble(motor, ConverterParams(), VehicleParams())
 
 

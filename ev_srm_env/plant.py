@@ -7,10 +7,12 @@ Everything here is SI (radians, A, N, s); degrees appear only in the env and in 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
 
+from .faults import fault_word
 from .kernels import layout as L
 from .kernels.plant import step_plant
 from .magnetics import MagneticTables, field_energy, tables_from_motor
@@ -44,6 +46,11 @@ def pack_params(params: PlantParams) -> np.ndarray:
     p[L.P_V_WIND] = v.v_wind
     p[L.P_G] = v.g
     p[L.P_MECH_EVERY] = params.sim.mech_every
+    losses = params.losses
+    p[L.P_V_ON] = 2.0 * losses.v_switch
+    p[L.P_V_FREE] = losses.v_switch + losses.v_diode
+    p[L.P_V_DIODES] = 2.0 * losses.v_diode
+    p[L.P_G_FE] = losses.g_fe
     return p
 
 
@@ -80,6 +87,11 @@ class PeriodResult(NamedTuple):
     """Mean motor speed (rad/s)."""
     overflow: float
     """Sub-steps in which a flux left the current table (extrapolated); 0 in normal use."""
+    e_device: float
+    """Conduction loss of the converter's switches and diodes (J); 0 without
+    :class:`~ev_srm_env.params.LossParams` drops."""
+    e_iron: float
+    """Iron (core) loss (J); 0 without a :class:`~ev_srm_env.params.LossParams` conductance."""
 
 
 class StoredEnergy(NamedTuple):
@@ -151,8 +163,8 @@ class Plant:
 
     def step(self, theta_on: float, theta_off: float, i_ref: float, n_sub: int, *,
              f_load: float = 0.0, grade: float = 0.0, offset: float = 0.0,
-             hold_speed: bool = False, trace_every: int = 0
-             ) -> tuple[PeriodResult, np.ndarray | None]:
+             hold_speed: bool = False, trace_every: int = 0,
+             faults: Mapping[int, str] | int = 0) -> tuple[PeriodResult, np.ndarray | None]:
         """Advance ``n_sub`` sub-steps with the commands held: turn-on and turn-off angles (rad,
         relative to each phase's unaligned position), current reference (A), extra load force (N,
         opposing motion), grade (rad) and the angle shift that delays the excitation (rad: the
@@ -160,10 +172,15 @@ class Plant:
         dynamometer test: the speeds stay as they are, the rotor turns at ω_m, and ``e_em`` is the
         work delivered to the dynamometer (the mechanical losses are then not accumulated).
 
+        ``faults`` are the phase faults in force (:func:`ev_srm_env.faults.fault_word`: a mapping
+        such as ``{1: "open"}``, or a word); none by default.
+
         With ``trace_every`` = m > 0 also returns every m-th sub-step as rows of
-        time, θ, ω_m, V, T_e, i_k, u_k (layout ``TR_*``); otherwise ``None``.
+        time, θ, ω_m, V, T_e, i_k, u_k (layout ``TR_*``; u_k the winding's voltage); otherwise
+        ``None``.
         """
         self._set_commands(theta_on, theta_off, i_ref, f_load, grade, offset)
+        self.cmd[L.C_FAULTS] = fault_word(faults, self.phases) if faults else 0.0
         self.cmd[L.C_HOLD] = 1.0 if hold_speed else 0.0
         n_sub = _positive_int(n_sub, "n_sub")
         every = _positive_int(trace_every, "trace_every") if trace_every else 1

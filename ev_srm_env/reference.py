@@ -32,6 +32,7 @@ import numpy as np
 
 from . import _validate as V
 from ._validate import MAX_DURATION_S, MAX_SPEED, ArgumentTypeError
+from .faults import MAX_PHASES, PHASE_FAULTS, fault_word
 
 DEG = math.pi / 180
 
@@ -58,6 +59,10 @@ class Scenario(NamedTuple):
     """Times (s) from which each grade holds, increasing from 0."""
     grade: np.ndarray
     """Road grade φ (rad), positive uphill."""
+    fault_t: np.ndarray = np.zeros(1)
+    """Times (s) from which each phase-fault word holds, increasing from 0."""
+    fault: np.ndarray = np.zeros(1)
+    """Phase-fault words (:func:`ev_srm_env.faults.fault_word`; 0 = every phase healthy)."""
 
     def speed(self, t):
         """Reference speed (m/s) at time(s) ``t`` (s), a float or an array; after the end, the
@@ -84,6 +89,18 @@ class Scenario(NamedTuple):
         return (held(self.load_t, self.load_f), held(self.offset_t, self.offset),
                 held(self.grade_t, self.grade))
 
+    def faults_at(self, t):
+        """The phase-fault word holding at time(s) ``t`` (s): a float for a float, an array for
+        an array (words are integers held as floats, as the kernels take them)."""
+        tt = np.asarray(t, dtype=float)
+        out = self.fault[np.maximum(np.searchsorted(self.fault_t, tt, side="right") - 1, 0)]
+        return float(out) if out.ndim == 0 else out
+
+    @property
+    def faulted(self) -> bool:
+        """Whether any phase fault occurs."""
+        return bool(np.any(self.fault != 0))
+
     @property
     def v_max(self) -> float:
         """Largest reference speed (m/s)."""
@@ -91,9 +108,12 @@ class Scenario(NamedTuple):
 
 
 def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0),),
-                  offset=((0.0, 0.0),), grade=((0.0, 0.0),)) -> Scenario:
+                  offset=((0.0, 0.0),), grade=((0.0, 0.0),), faults=((0.0, 0),)) -> Scenario:
     """A validated :class:`Scenario`. ``load``, ``offset`` and ``grade`` are sequences of
-    (from time s, value) pairs in N, rad and rad. The duration is at most
+    (from time s, value) pairs in N, rad and rad; ``faults`` of (from time s, phase faults)
+    pairs, the faults a mapping such as ``{1: "open"}`` or a word
+    (:func:`ev_srm_env.faults.fault_word`; the env checks the phases against its motor's).
+    The duration is at most
     :data:`~ev_srm_env._validate.MAX_DURATION_S` (3600 s), the speeds at most
     :data:`~ev_srm_env._validate.MAX_SPEED` (100 m/s). Raises ``ValueError`` (``TypeError`` for
     a wrong type) naming what is wrong."""
@@ -126,7 +146,28 @@ def make_scenario(name: str, duration: float, speed_t, speed_v, load=((0.0, 0.0)
         if label == "grade" and np.any(np.abs(values) >= 0.5 * math.pi):
             raise ValueError("grade values must be within (−π/2, π/2) rad")
         pieces += [times, values]
+    pieces += _fault_events(faults)
     return Scenario(name, float(duration), st, sv, *pieces)
+
+
+def _fault_events(faults) -> list[np.ndarray]:
+    """Times and words of ``faults``, (time, mapping or word) pairs, checked."""
+    if isinstance(faults, (str, bytes)) or not hasattr(faults, "__len__") or len(faults) < 1:
+        raise ValueError(f"faults must be a non-empty sequence of (time, faults) pairs, got "
+                         f"{faults!r}")
+    times, words = [], []
+    for pair in faults:
+        if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+            raise ValueError(f"faults must be (time, faults) pairs, got {pair!r}")
+        t, f = pair
+        times.append(V.number("fault time", t, lo=0.0, unit="s"))
+        if isinstance(f, (float, np.floating, np.integer)) and float(f).is_integer():
+            f = int(f)  # a word, e.g. read back from a Scenario's array
+        words.append(float(fault_word(f)))
+    tt = np.array(times)
+    if tt[0] != 0.0 or np.any(np.diff(tt) <= 0):
+        raise ValueError("fault times must start at 0 s and increase")
+    return [tt, np.array(words)]
 
 
 def check_scenario(scenario: Scenario) -> Scenario:
@@ -138,14 +179,16 @@ def check_scenario(scenario: Scenario) -> Scenario:
     pairs = [V.numbers_array(f"scenario {name}", values, ndim=1, finite=False)
              for name, values in (("load_t", s.load_t), ("load_f", s.load_f),
                                   ("offset_t", s.offset_t), ("offset", s.offset),
-                                  ("grade_t", s.grade_t), ("grade", s.grade))]
-    for k in range(0, 6, 2):
+                                  ("grade_t", s.grade_t), ("grade", s.grade),
+                                  ("fault_t", s.fault_t), ("fault", s.fault))]
+    for k in range(0, 8, 2):
         if pairs[k].shape != pairs[k + 1].shape:
             raise ValueError(f"scenario disturbance times and values differ in length: "
                              f"{pairs[k].shape} and {pairs[k + 1].shape}")
     checked = make_scenario(s.name, s.duration, s.speed_t, s.speed_v,
                             load=np.column_stack(pairs[0:2]), offset=np.column_stack(pairs[2:4]),
-                            grade=np.column_stack(pairs[4:6]))
+                            grade=np.column_stack(pairs[4:6]),
+                            faults=list(zip(pairs[6].tolist(), pairs[7].tolist(), strict=True)))
     return checked if isinstance(s.name, str) else checked._replace(name=str(s.name))
 
 
@@ -364,7 +407,13 @@ def wltc3b(v_top: float = 0.6, speed_scale: float | None = None,
     return _regulation("wltc3b", *_packaged_cycle("wltc3b.csv"), v_top, speed_scale, time_scale)
 
 
-RANDOMIZE = ("grade", "load", "wind", "mass", "shift")
+RANDOMIZE = ("grade", "load", "wind", "mass", "shift", "fault")
+"""Every randomisation the ``random`` scenario knows."""
+DISTURBANCES = ("grade", "load", "wind", "mass", "shift")
+"""The five randomisations of the benchmark's splits (:mod:`ev_srm_env.splits`): all but the
+phase faults, which are for fault-tolerant control and opt-in."""
+FAULT_PROBABILITY = 0.5
+"""Share of the ``fault``-randomised profiles that have a phase fault."""
 
 
 DRIVE_A_MAX = 1.5
@@ -393,7 +442,7 @@ def _drive_segment(rng: np.random.Generator, t: float, length: float, v: float, 
 
 def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: float = 0.6,
                     a_max: float = 1.0, randomize: tuple[str, ...] = (),
-                    drive: float = 0.0) -> Scenario:
+                    drive: float = 0.0, phases: int = 4) -> Scenario:
     """A random driving profile of ``duration`` s drawn from ``rng`` (the env's ``np_random``).
 
     Stopped for 0.2–1 s, then segments of 0.5–3 s, each one of the following:
@@ -412,7 +461,10 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
 
     ``randomize`` may name ``grade`` (piecewise constant, |φ| ≤ 0.03 rad, changing every 2–6 s),
     ``load`` (extra-load events of 10–60 N lasting 0.5–3 s) and ``shift`` (angle-shift events
-    of 5–35° lasting 0.5–3 s, like ``paper_braking``'s: a position-sensor offset). ``wind`` and
+    of 5–35° lasting 0.5–3 s, like ``paper_braking``'s: a position-sensor offset) and ``fault``
+    (in :data:`FAULT_PROBABILITY` of the profiles one of the ``phases`` phases fails, open,
+    stuck off or stuck on alike, at a time uniform in the middle 80 % of the profile, for good:
+    :mod:`ev_srm_env.faults`). ``wind`` and
     ``mass`` are vehicle parameters, which the env draws. Each switch draws after the ones
     before it in this list, so enabling ``shift`` leaves the rest of a seed's profile as it was.
     """
@@ -424,6 +476,10 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
                         unit="s")
     v_top = V.number("random_scenario: v_top", v_top, lo=0.0, lo_open=True, hi=MAX_SPEED)
     a_max = V.number("random_scenario: a_max", a_max, lo=0.0, lo_open=True)
+    if (isinstance(phases, bool) or not isinstance(phases, (int, np.integer))
+            or not 2 <= phases <= MAX_PHASES):
+        raise ValueError(f"random_scenario: phases must be an integer in [2, {MAX_PHASES}], got "
+                         f"{phases!r}")
     t = float(rng.uniform(0.2, 1.0))
     times, speeds = [0.0, t], [0.0, 0.0]
     v = 0.0
@@ -467,8 +523,13 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
             length = float(rng.uniform(0.5, 3.0))
             offset += [(t, float(rng.uniform(5.0, 35.0)) * DEG), (t + length, 0.0)]
             t += length + float(rng.uniform(2.0, 6.0))
+    faults: list[tuple[float, dict[int, str] | int]] = [(0.0, 0)]
+    if "fault" in randomize and float(rng.uniform()) < FAULT_PROBABILITY:
+        kinds = [k for k in PHASE_FAULTS if k != "healthy"]
+        at = float(rng.uniform(0.1, 0.9)) * duration
+        faults.append((at, {int(rng.integers(phases)): kinds[int(rng.integers(len(kinds)))]}))
     return make_scenario("random", float(duration), times, speeds, load=load, grade=grade,
-                         offset=offset)
+                         offset=offset, faults=faults)
 
 
 SCENARIOS = {"paper_cycle": paper_cycle, "paper_braking": paper_braking, "ece15": ece15,

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .reference import RANDOMIZE
+from .reference import DISTURBANCES
 
 TRAIN_SEED_LIMIT = 10_000
 """Training env seeds (seed + sub-env index) stay below this."""
@@ -38,7 +38,7 @@ class Split:
     scenarios: tuple[str, ...]
     scenario_seeds: tuple[int, ...]
     random_seeds: tuple[int, ...]
-    randomize: tuple[str, ...] = RANDOMIZE
+    randomize: tuple[str, ...] = DISTURBANCES
 
     def jobs(self) -> list[tuple[str, tuple[int, ...], dict]]:
         """``(scenario, seeds, env_kwargs)`` per scenario, the random profiles last, as

@@ -19,7 +19,7 @@ from ._validate import ArgumentTypeError
 from .kernels import layout as L
 from .kernels.sweep import sweep_steady_state
 from .magnetics import static_torque
-from .params import ConverterParams, MotorParams, PlantParams
+from .params import ConverterParams, LossParams, MotorParams, PlantParams
 from .plant import Plant
 
 DEG = math.pi / 180
@@ -195,11 +195,20 @@ class ControlTables(NamedTuple):
 
 
 def control_fingerprint(plant: Plant) -> np.ndarray:
-    """The parameters a steady-state table depends on: the motor's and the converter's fields,
-    dt, and a checksum of the magnetic tables (the vehicle plays no part at held speed)."""
+    """The parameters a steady-state table depends on: the motor's, the converter's and the
+    losses' fields, dt, and a checksum of the magnetic tables (the vehicle plays no part at
+    held speed)."""
     p = plant.params
-    return np.array([*p.motor, *p.converter, plant.dt, float(np.sum(plant.tables.current)),
-                     float(np.sum(plant.tables.torque))], dtype=float)
+    return np.array([*p.motor, *p.converter, *p.losses, plant.dt,
+                     float(np.sum(plant.tables.current)), float(np.sum(plant.tables.torque))],
+                    dtype=float)
+
+
+def fingerprint_matches(plant: Plant, fingerprint) -> bool:
+    """Whether ``fingerprint`` (of a table or map built earlier) is ``plant``'s
+    :func:`control_fingerprint`, to 1e-9 relative."""
+    own, other = control_fingerprint(plant), np.asarray(fingerprint, dtype=float)
+    return own.shape == other.shape and bool(np.allclose(own, other, rtol=1e-9, atol=0.0))
 
 
 TORQUE_MARGIN = 3.0
@@ -220,10 +229,12 @@ def check_table_values(tables: ControlTables, origin: str = "control tables") ->
         raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
                                 f"{type(tables).__name__}")
     n_m, n_c = len(MotorParams._fields), len(ConverterParams._fields)
+    n_fp = n_m + n_c + len(LossParams._fields) + 3
     fp = np.asarray(tables.fingerprint)
-    if fp.dtype.kind != "f" or fp.shape != (n_m + n_c + 3,) or not np.isfinite(fp).all():
-        raise ValueError(f"{origin}: fingerprint must be {n_m + n_c + 3} finite floats, got "
-                         f"shape {fp.shape}")
+    if fp.dtype.kind != "f" or fp.shape != (n_fp,) or not np.isfinite(fp).all():
+        raise ValueError(f"{origin}: fingerprint must be {n_fp} finite floats (motor, "
+                         f"converter, losses, dt, two checksums), got shape {fp.shape}; tables "
+                         f"saved before the pole arcs and losses were parameters: rebuild them")
     motor = MotorParams(*fp[:n_m].tolist())
     conv = ConverterParams(*fp[n_m:n_m + n_c].tolist())
     period = math.degrees(motor.period)
@@ -281,9 +292,9 @@ def check_control_tables(plant: Plant, tables: ControlTables) -> None:
     were built for another motor, converter, dt or magnetic tables than ``plant``'s (they would
     command the wrong currents), naming the field or the remedy."""
     check_table_values(tables)
-    if not np.allclose(control_fingerprint(plant), tables.fingerprint, rtol=1e-9, atol=0):
-        raise ValueError("the control tables were built for another motor, converter, dt or "
-                         "magnetic tables than this env's plant: build them for it with "
+    if not fingerprint_matches(plant, tables.fingerprint):
+        raise ValueError("the control tables were built for another motor, converter, losses, "
+                         "dt or magnetic tables than this env's plant: build them for it with "
                          "ev_srm_env.steady_state.build_control_tables(Plant(params, "
                          "tables))")
 

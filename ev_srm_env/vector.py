@@ -33,7 +33,7 @@ from .kernels.control import control_steps, control_steps_parallel
 
 INFO_FIELDS = ("time", "v", "v_ref", "omega_m", "distance", "theta_on_deg", "theta_off_deg",
                "i_ref", "t_cmd", "t_e_mean", "t_e_ripple", "i_rms", "i_peak", "e_dc", "e_cu",
-               "f_load", "offset_deg", "grade")
+               "e_device", "e_iron", "phase_faults", "f_load", "offset_deg", "grade")
 """The arrays of a batch step's ``info`` (as in the single env's ``info``), plus ``fault``."""
 
 
@@ -168,7 +168,9 @@ class EVSRMBatch:
             "t_e_mean": y[:, L.Y_T_MEAN].copy(),
             "t_e_ripple": y[:, L.Y_T_MAX] - y[:, L.Y_T_MIN], "i_rms": y[:, L.Y_I_RMS].copy(),
             "i_peak": y[:, L.Y_I_PEAK].copy(), "e_dc": y[:, L.Y_E_DC].copy(),
-            "e_cu": y[:, L.Y_E_CU].copy(), "f_load": applied[:, L.S_F_LOAD],
+            "e_cu": y[:, L.Y_E_CU].copy(), "e_device": y[:, L.Y_E_DEVICE].copy(),
+            "e_iron": y[:, L.Y_E_IRON].copy(), "phase_faults": applied[:, L.S_FAULTS].astype(int),
+            "f_load": applied[:, L.S_F_LOAD],
             "offset_deg": applied[:, L.S_OFFSET] / DEG, "grade": applied[:, L.S_GRADE],
             "fault": np.array([FAULTS[f] or "" for f in self.faults.tolist()], dtype=object)}
         return (self.obs.copy(), self.rewards.copy(), terminated, truncated, info)

@@ -12,7 +12,7 @@ def _exact_current(theta, psi, motor):
     """Newton solve of the analytic ψ(θ, i) = psi, vectorised (independent of the tables)."""
     k1 = motor.psi_m - motor.l_sat * motor.i_m
     k2 = (motor.l_d - motor.l_sat) / k1
-    f, _ = M.shape_function(theta, motor.period)
+    f, _ = M.shape_function(theta, motor.period, motor.pole_arcs)
     i = np.zeros_like(psi)
     for _ in range(80):
         g = M.flux_linkage(theta, i, motor) - psi
@@ -36,7 +36,7 @@ def _table_at(table, tables, theta, y, inv_dy):
 
 
 def test_peak_static_torque_matches_the_1hp_machine(params, tables):
-    # published finite-element figure of the 1 HP 8/6 machine: ≈ 3.3 N·m at 6 A
+    # the default preset's calibration: ≈ 3.3 N·m at 6 A (params.py says where it comes from)
     theta = np.linspace(0, params.motor.theta_aligned, 721)
     peak = M.static_torque(theta, 6.0, params.motor).max()
     assert peak == pytest.approx(3.3, rel=0.01)
@@ -55,16 +55,66 @@ def test_tables_are_symmetric_about_aligned(tables):
     assert np.allclose(tables.torque, -tables.torque[::-1], atol=1e-9)
 
 
-def test_torque_is_the_coenergy_derivative_of_the_flux_table(tables):
-    # W'(θ, i) = ∫ψ di by the trapezoid rule on the flux table, then ∂/∂θ by central differences
+def _coenergy_error(tables):
+    """Largest |∂W'/∂θ − T| over the table, as a share of the largest torque: W'(θ, i) = ∫ψ di
+    by the trapezoid rule on the flux table, then ∂/∂θ by central differences."""
     i = tables.i_grid
     w = np.concatenate([np.zeros((tables.flux.shape[0], 1)),
                         np.cumsum(0.5 * (tables.flux[:, 1:] + tables.flux[:, :-1]) * np.diff(i),
                                   axis=1)], axis=1)
     d_theta = tables.period / tables.n_theta
     dw = (w[2:] - w[:-2]) / (2 * d_theta)
-    scale = np.abs(tables.torque).max()
-    assert np.max(np.abs(dw - tables.torque[1:-1])) < 0.005 * scale
+    return np.max(np.abs(dw - tables.torque[1:-1])) / np.abs(tables.torque).max()
+
+
+def test_torque_is_the_coenergy_derivative_of_the_flux_table(tables):
+    assert _coenergy_error(tables) < 0.005
+
+
+def test_pole_arcs_set_the_flat_zones_and_the_tables_stay_coenergy_consistent(params):
+    """β_s = 21°, β_r = 23° on the 8/6 machine: overlap from 30 − 22 = 8° to 30 − 1 = 29° of
+    the 60° pitch. Over the unaligned zone the flux is L_q·i and the torque zero, over the
+    aligned one (29–31°) the flux is the aligned curve, in between it rises monotonically; the
+    tables stay co-energy consistent. Half-period arcs (the default) are 3x² − 2x³."""
+    deg = math.pi / 180
+    motor = params.motor._replace(beta_s=21 * deg, beta_r=23 * deg).check()
+    theta = np.linspace(0.0, motor.period, 1201)
+    f, df = M.shape_function(theta, motor.period, motor.pole_arcs)
+    a = np.degrees(theta)
+    unaligned, aligned = (a <= 8.0) | (a >= 52.0), (a >= 29.0) & (a <= 31.0)
+    assert np.all(f[unaligned] == 0.0) and np.all(df[unaligned] == 0.0)
+    assert np.all(f[aligned] == 1.0) and np.all(df[aligned] == 0.0)
+    rising = (a > 8.01) & (a < 28.99)
+    assert np.all(np.diff(f[rising]) > 0) and np.all(df[rising] > 0)
+    x = np.where(theta <= motor.theta_aligned, theta, motor.period - theta) / motor.theta_aligned
+    f0, _ = M.shape_function(theta, motor.period, params.motor.pole_arcs)
+    assert np.allclose(f0, 3 * x ** 2 - 2 * x ** 3, rtol=0, atol=1e-15)
+    tables = M.tables_from_motor(params._replace(motor=motor))
+    # co-energy consistency in integral form, W'(θ) − W'(0) = ∫T dθ (the derivative form's
+    # central difference straddles the ramp's corners, where f'' jumps)
+    i = tables.i_grid
+    w = np.concatenate([np.zeros((tables.flux.shape[0], 1)),
+                        np.cumsum(0.5 * (tables.flux[:, 1:] + tables.flux[:, :-1]) * np.diff(i),
+                                  axis=1)], axis=1)
+    d_theta = tables.period / tables.n_theta
+    work = np.concatenate([np.zeros((1, i.size)), np.cumsum(
+        0.5 * (tables.torque[1:] + tables.torque[:-1]) * d_theta, axis=0)])
+    swing = w.max(axis=0) - w.min(axis=0)
+    amps = i >= 1.0  # the trapezoid in i is coarse for the first few columns
+    assert np.max(np.abs(work - (w - w[0]))[:, amps] / swing[amps]) < 0.002
+    rows = np.degrees(tables.theta) <= 8.0
+    assert np.abs(tables.torque[rows]).max() < 1e-9 * np.abs(tables.torque).max()
+    assert np.allclose(tables.flux[rows], motor.l_q * tables.i_grid, rtol=1e-12, atol=0)
+    peak = M.static_torque(theta, 6.0, motor).max()
+    assert peak == pytest.approx(M.static_torque(theta, 6.0, params.motor).max() * 30 / 21,
+                                 rel=1e-6)  # the same co-energy swing over a 21° ramp
+
+
+@pytest.mark.parametrize(("arcs", "match"), [((0.0, 0.4), "beta_s"), ((0.4, -0.1), "beta_r"),
+                                             ((0.6, 0.5), "beta_s \\+ beta_r")])
+def test_pole_arcs_that_do_not_fit_the_pitch_are_refused(params, arcs, match):
+    with pytest.raises(ValueError, match=match):
+        params.motor._replace(beta_s=arcs[0], beta_r=arcs[1]).check()
 
 
 def test_torque_is_not_half_i_squared_dl_dtheta_once_saturated(params):

@@ -25,6 +25,7 @@ def claims(runs):
 def test_claim_holds(claims, number):
     claim = claims[number]
     assert claim.holds, f"claim {number} ({claim.text}) does not hold: {claim.evidence}"
+    assert claim.margin > 0.0  # the margin's sign is the verdict
 
 
 def test_no_episode_faults_and_the_vehicle_never_runs_away_backwards(runs):

@@ -2,15 +2,17 @@
 
 import pytest
 
-from ev_srm_env.reference import RANDOMIZE, SCENARIOS
+from ev_srm_env.reference import DISTURBANCES, RANDOMIZE, SCENARIOS
 from ev_srm_env.splits import TEST, TRAIN, TRAIN_SEED_LIMIT, VALIDATION, get_split
 
 
 def test_the_splits_are_the_documented_ones():
     assert VALIDATION.scenarios == ("paper_cycle", "ece15", "eudc")
     assert set(TEST.scenarios) == {"udds", "hwfet", "us06", "wltc3b", "nedc", "paper_braking"}
-    assert TRAIN.scenarios == () and TRAIN.randomize == RANDOMIZE
-    assert VALIDATION.randomize == TEST.randomize == RANDOMIZE  # all five randomisations
+    assert TRAIN.scenarios == () and TRAIN.randomize == DISTURBANCES
+    assert VALIDATION.randomize == TEST.randomize == DISTURBANCES  # all five randomisations
+    assert DISTURBANCES == ("grade", "load", "wind", "mass", "shift")
+    assert set(RANDOMIZE) - set(DISTURBANCES) == {"fault"}  # phase faults are opt-in
     for name in VALIDATION.scenarios + TEST.scenarios:
         assert name in SCENARIOS
     assert VALIDATION.random_seeds and TEST.random_seeds

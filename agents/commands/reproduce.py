@@ -132,12 +132,13 @@ def main(argv=None) -> int:
     rows = [(POLICIES[pol], sc, m) for (pol, sc), (m, _) in runs.items()]
     print(write_table(rows, args.out / "paper_metrics.md", args.out / "paper_metrics.csv"))
     per_seed = [check_claims(runs, tables, n) for n in range(len(args.seeds))]
-    claims = [c._replace(holds=all(s[n].holds for s in per_seed))
+    claims = [c._replace(holds=all(s[n].holds for s in per_seed),
+                         margin=min(s[n].margin for s in per_seed))
               for n, c in enumerate(per_seed[0])]
-    lines = [f"| # | claim | holds (all {len(args.seeds)} seeds) | measured, seed "
-             f"{args.seeds[0]} (proposed vs normal) |", "|---|---|---|---|"]
-    lines += [f"| {c.number} | {c.text} | {'yes' if c.holds else '**no**'} | {c.evidence} |"
-              for c in claims]
+    lines = [f"| # | claim | holds (all {len(args.seeds)} seeds) | margin (least) | measured, "
+             f"seed {args.seeds[0]} (proposed vs normal) |", "|---|---|---|---|---|"]
+    lines += [f"| {c.number} | {c.text} | {'yes' if c.holds else '**no**'} | "
+              f"{100 * c.margin:+.1f} % | {c.evidence} |" for c in claims]
     (args.out / "paper_claims.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     first = {sc: {pol: recs[0] for (pol, s), (_, recs) in runs.items() if s == sc}

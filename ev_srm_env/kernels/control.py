@@ -22,6 +22,7 @@ from .layout import (
     A_THETA_OFF,
     A_THETA_ON,
     C_F_LOAD,
+    C_FAULTS,
     C_GRADE,
     C_HOLD,
     C_I_REF,
@@ -77,6 +78,7 @@ from .layout import (
     K_W_RIPPLE,
     S_ACCEL,
     S_F_LOAD,
+    S_FAULTS,
     S_GRADE,
     S_OFFSET,
     S_PREVIEW,
@@ -346,6 +348,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     c[C_OFFSET] = sched[step, S_OFFSET]
     c[C_GRADE] = sched[step, S_GRADE]
     c[C_HOLD] = 0.0
+    c[C_FAULTS] = sched[step, S_FAULTS]
     rows = step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every)
     finite = True
     for j in range(x.size):

@@ -16,9 +16,25 @@ DEMAG     both off (diodes)          −1      after θ_off, until the flux is z
 The diodes block reverse current: the plant clamps the flux, hence the current, at zero. On entering
 the window a phase switches on if its current is below i_ref, so i_ref = 0 excites nothing and a
 reference below half the band gives one pulse per stroke.
+
+Beyond the paper (opt-in, :class:`ev_srm_env.params.LossParams`): while current flows, the devices
+in its path drop their forward voltages, so the winding sees u = s·V_dc − drop with drop = 2·V_sw
+(both switches), V_sw + V_d (a switch and a diode, freewheeling) or 2·V_d (both diodes), and the
+converter dissipates drop·i (:func:`device_drop`). The paper's model has no drops.
+
+Phase faults (:func:`faulted_switching`, codes ``PHASE_*`` of :mod:`.layout`), one per phase:
+
+* open: both switches open-circuit (a lost gate drive, or both failed open): the diodes return
+  the phase's energy (s = −1) and from then on no current flows;
+* stuck off: one switch open-circuit: the other and a diode can only freewheel, so s ≤ 0 and a
+  phase without current stays without;
+* stuck on: one switch short-circuited (closed for good): the current can no longer be driven
+  down by −V_dc, only freewheel (s ≥ 0), so it outlives θ_off into the generating region.
 """
 
 from numba import njit
+
+from .layout import PHASE_OPEN, PHASE_STUCK_OFF, PHASE_STUCK_ON
 
 MODE_IDLE = 0
 MODE_ON = 1
@@ -45,3 +61,28 @@ def update_hysteresis(mode, i_ph, i_ref, half_band, in_window, chop_level):
     if mode == MODE_ON:
         return mode, 1.0
     return mode, chop_level
+
+
+@njit(cache=True)
+def faulted_switching(fault, mode, s):
+    """Mode and switching function s of a faulted phase, from the healthy controller's ``mode``
+    and ``s`` and the phase's ``fault`` code (``PHASE_*``; healthy returns them unchanged)."""
+    if fault == PHASE_OPEN:
+        return MODE_DEMAG, -1.0  # the diodes conduct while there is current; the flux clamps
+    if fault == PHASE_STUCK_OFF and s > 0.0:
+        return MODE_CHOP, 0.0  # the healthy switch and a diode freewheel
+    if fault == PHASE_STUCK_ON and s < 0.0:
+        return mode, 0.0  # the stuck switch and a diode freewheel
+    return mode, s
+
+
+@njit(cache=True)
+def device_drop(s, v_on, v_free, v_diodes):
+    """Forward voltage (V) of the devices carrying a phase current under switching function
+    ``s``: ``v_on`` = 2·V_sw for s = +1, ``v_free`` = V_sw + V_d for 0, ``v_diodes`` = 2·V_d
+    for −1."""
+    if s > 0.0:
+        return v_on
+    if s < 0.0:
+        return v_diodes
+    return v_free

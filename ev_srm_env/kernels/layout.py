@@ -24,6 +24,7 @@ Command ``c`` (held for one control period)
                  like a lagging position sensor (paper §3.2, Table 2)
     C_HOLD       1: speed held, as on a dynamometer: ω_m, V and the shaft twist stay fixed and the
                  rotor turns at ω_m; the electromagnetic work goes to the dynamometer. 0: free.
+    C_FAULTS     phase faults as one word Σ_k code_k·4^k (PHASE_* codes below; 0 = all healthy)
 
 Outputs ``y`` (accumulated over one call)
     Y_T_MEAN, Y_T_MIN, Y_T_MAX, Y_T_STD  electromagnetic torque statistics (N·m)
@@ -39,6 +40,8 @@ Outputs ``y`` (accumulated over one call)
     Y_V_MEAN     mean vehicle velocity (m/s)
     Y_OMEGA_MEAN mean motor speed (rad/s)
     Y_OVERFLOW   sub-steps in which a phase flux exceeded the current table (linear extrapolation)
+    Y_E_DEVICE   conduction loss in the converter's switches and diodes (J); 0 without drops
+    Y_E_IRON     iron (core) loss (J); 0 without a core-loss conductance
 
 Trace row (every ``trace_every`` sub-steps): time, θ, ω_m, V, T_e, then i_k (A) and u_k (V).
 """
@@ -58,7 +61,8 @@ C_F_LOAD = 3
 C_GRADE = 4
 C_OFFSET = 5
 C_HOLD = 6
-N_CMD = 7
+C_FAULTS = 7
+N_CMD = 8
 
 # Packed parameter vector (see ev_srm_env.plant.pack_params)
 P_PHASES = 0
@@ -84,7 +88,11 @@ P_AERO = 19
 P_V_WIND = 20
 P_G = 21
 P_MECH_EVERY = 22
-N_PARAMS = 23
+P_V_ON = 23       # forward drop of the two switches conducting, 2·V_sw (V)
+P_V_FREE = 24     # forward drop of a switch and a diode (freewheeling), V_sw + V_d (V)
+P_V_DIODES = 25   # forward drop of the two diodes (returning energy), 2·V_d (V)
+P_G_FE = 26       # core-loss conductance G_fe across each phase's magnetising branch (S)
+N_PARAMS = 27
 
 Y_T_MEAN = 0
 Y_T_MIN = 1
@@ -101,7 +109,9 @@ Y_DIST = 11
 Y_V_MEAN = 12
 Y_OMEGA_MEAN = 13
 Y_OVERFLOW = 14
-N_OUT = 15
+Y_E_DEVICE = 15
+Y_E_IRON = 16
+N_OUT = 17
 
 # Control constants of an env (see ev_srm_env.env.EVSRMEnv._pack_control), fixed per env
 K_ON_LO = 0       # θ_on at action −1 (deg)
@@ -161,7 +171,8 @@ S_F_LOAD = 4
 S_OFFSET = 5
 S_GRADE = 6
 S_ACCEL = 7       # reference acceleration over the next control period (m/s²)
-N_SCHEDULE = 8
+S_FAULTS = 8      # phase-fault word in force (C_FAULTS)
+N_SCHEDULE = 9
 
 # Physical action written by a control step
 A_THETA_ON = 0    # deg
@@ -177,6 +188,12 @@ SV_BRAKE_I_REF = 2  # braking i_ref magnitude (A)
 SV_TORQUE = 3     # motoring torque delivered (N·m)
 SV_BRAKE_TORQUE = 4  # braking torque magnitude delivered (N·m)
 N_SERVO = 5
+
+# Phase fault codes (two bits per phase of the C_FAULTS word), kernels.converter.faulted_switching
+PHASE_HEALTHY = 0
+PHASE_OPEN = 1        # both switches open: the diodes return the current, then none flows
+PHASE_STUCK_OFF = 2   # one switch stuck open: no +V_dc; freewheel (0) or diodes (−V_dc)
+PHASE_STUCK_ON = 3    # one switch stuck closed: no −V_dc; freewheels instead of demagnetising
 
 FAULT_NONE = 0
 FAULT_OVERSPEED = 1

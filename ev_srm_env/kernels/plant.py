@@ -43,13 +43,14 @@ up while chopping.
 import math
 
 import numpy as np
-from numba import njit
+from numba import literally, njit
 
 from . import FASTMATH
-from .converter import MODE_IDLE, update_hysteresis
+from .converter import MODE_IDLE, device_drop, faulted_switching, update_hysteresis
 from .drivetrain import coupling_torque, shaft_torque
 from .layout import (
     C_F_LOAD,
+    C_FAULTS,
     C_GRADE,
     C_HOLD,
     C_I_REF,
@@ -64,6 +65,7 @@ from .layout import (
     P_CHOP_LEVEL,
     P_D_SH,
     P_G,
+    P_G_FE,
     P_GEAR,
     P_HALF_BAND,
     P_J_M,
@@ -78,6 +80,9 @@ from .layout import (
     P_R_WHEEL,
     P_STROKE,
     P_U_DC,
+    P_V_DIODES,
+    P_V_FREE,
+    P_V_ON,
     P_V_WIND,
     TR_OMEGA,
     TR_PHASE,
@@ -95,8 +100,10 @@ from .layout import (
     Y_DIST,
     Y_E_CU,
     Y_E_DC,
+    Y_E_DEVICE,
     Y_E_EM,
     Y_E_GRADE,
+    Y_E_IRON,
     Y_E_LOSS,
     Y_I_PEAK,
     Y_I_RMS,
@@ -110,6 +117,10 @@ from .layout import (
 )
 from .magnetics import bilinear, current_affine, grid_cell
 from .vehicle import advance_velocity, road_load
+
+PSI_FLOOR = 1e-9
+"""Flux linkage (Wb) below which a phase decaying through its core-loss conductance alone is
+taken as demagnetised (the decay is exponential and would never end; the energy left is < 1 nJ)."""
 
 
 @njit(cache=True)
@@ -127,6 +138,63 @@ def window_position(theta, shift, win_start, period):
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def flux_step_end(psi, psi_new, i_ph, alpha, beta, dt, stop):
+    """The sub-step's length h (s), the flux at its end (Wb), the mean magnetising current over
+    it (A) and whether the flux ended at zero, from the flux ``psi`` at its start, the
+    ``psi_new`` the update gave, the current ``i_ph`` = α + β·ψ at the start (``alpha`` A,
+    ``beta`` A/Wb: the current table's cell) and ``dt`` (s). A flux the update takes below
+    zero (or any, with ``stop``) ends at zero within the sub-step: the diodes stop conducting
+    there. Otherwise i is affine in ψ within the cell, so ∫i dψ = ī·Δψ exactly and the energy
+    books balance for this scheme."""
+    if psi_new < 0.0 or stop:
+        h = dt * psi / (psi - psi_new) if psi_new < 0.0 else dt
+        return h, 0.0, 0.5 * i_ph, True
+    return dt, psi_new, 0.5 * (i_ph + max(alpha + beta * psi_new, 0.0)), False
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def extended_substep(p, fault, mode, s, psi, i_ph, alpha, beta, in_win, dt):
+    """One phase's sub-step with what the paper leaves out (:class:`~ev_srm_env.params.LossParams`
+    and phase faults): the converter's mode and switching function ``s`` after the ``fault``
+    (``PHASE_*``), the devices' forward drops, the core-loss conductance G_fe.
+
+    From the phase's flux ``psi`` (Wb), magnetising current ``i_ph`` = α + β·ψ (A; ``alpha`` A,
+    ``beta`` A/Wb, the current table's cell), whether it is ``in_win``, and the sub-step ``dt``
+    (s). Returns the mode, the winding voltage u (V), the new flux (Wb), and the sub-step's
+    DC-link energy, device loss, copper loss and iron loss (J).
+
+    With G_fe the terminal current is i + i_fe, i_fe = G_fe·dψ/dt, so eq 12 becomes
+    dψ/dt = (u − R·i)/(1 + R·G_fe). When the terminal current would reverse the diodes block it:
+    the terminals open and the magnetising current closes through the core loss alone,
+    dψ/dt = −i/G_fe, down to :data:`PSI_FLOOR`. Per sub-step the books close exactly:
+    DC energy − device − copper − iron loss = ∫i dψ = Δψ·ī (ī the mean magnetising current).
+    """
+    if fault != 0:
+        mode, s = faulted_switching(fault, mode, s)
+    r_s = p[P_R_S]
+    g_fe = p[P_G_FE]
+    u_link = s * p[P_U_DC]
+    u = u_link  # the winding's voltage: the link's less the drops of the conducting devices
+    if s > 0.0 or psi > 0.0:
+        u = u_link - device_drop(s, p[P_V_ON], p[P_V_FREE], p[P_V_DIODES])
+    psi_new = psi + (u - r_s * i_ph) * dt / (1.0 + r_s * g_fe)
+    i_core = g_fe * (psi_new - psi) / dt  # G_fe·dψ/dt, the core-loss current
+    opened = g_fe > 0.0 and i_ph + i_core < 0.0
+    if opened:
+        psi_new = psi - (alpha + beta * psi) * dt / g_fe
+        u_link = 0.0
+        u = -i_ph / g_fe
+    # a decay through the core loss alone ends at the floor
+    h, psi_new, i_mid, ended = flux_step_end(psi, psi_new, i_ph, alpha, beta, dt,
+                                             opened and psi_new < PSI_FLOOR)
+    if ended and not in_win:
+        mode = MODE_IDLE
+    i_t = 0.0 if opened else i_mid + i_core  # the terminal current's mean
+    return (mode, u, psi_new, u_link * i_t * h, (u_link - u) * i_t * h,
+            r_s * (i_ph + i_core) * i_t * h, (psi_new - psi) * (i_t - i_mid))
+
+
+@njit(cache=True)
 def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every):
     """Advance the plant state ``x`` in place by ``n_sub`` sub-steps of ``dt`` (s).
 
@@ -134,7 +202,8 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
 
     * ``x`` state (rad, rad/s, rad, m/s, m, s, Wb per phase, mode per phase), updated in place;
     * ``c`` commands held for the call: θ_on, θ_off (rad), i_ref (A), extra load (N), grade (rad),
-      angle offset (rad), hold-speed flag (1 = dynamometer test: mechanics frozen);
+      angle offset (rad), hold-speed flag (1 = dynamometer test: mechanics frozen), the phase
+      faults' word;
     * ``p`` packed parameters (SI);
     * ``i_table`` current i(θ, ψ) (A), ``t_table`` torque T(θ, i) (N·m), rows over one period;
     * ``grid`` [1/Δθ (1/rad), 1/Δψ (1/Wb), 1/Δi (1/A), ψ_max of the current table (Wb)];
@@ -142,8 +211,21 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     * ``trace`` (rows × 5+2q) filled every ``trace_every`` ≥ 1 sub-steps while rows last
       (pass zero rows for none).
 
-    Returns the number of trace rows written.
+    Returns the number of trace rows written. The paper's model runs in a compiled version of
+    its own; with device drops, iron loss or a phase fault, a second version takes the phases
+    that have them through :func:`extended_substep` (so that the paper's keeps its speed).
     """
+    if (c[C_FAULTS] != 0.0 or p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0
+            or p[P_G_FE] > 0.0):
+        return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, True)
+    return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, False)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, extended):
+    """:func:`step_plant`, compiled once for each value of ``extended`` (a literal: the
+    paper's version has no trace of the extensions)."""
+    literally(extended)
     q = int(p[P_PHASES])
     period = p[P_PERIOD]
     stroke = p[P_STROKE]
@@ -165,6 +247,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     v_wind = p[P_V_WIND]
     m_g = mass * p[P_G]
     m_every = int(p[P_MECH_EVERY])
+    losses = p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0 or p[P_G_FE] > 0.0
     # constant factors, hoisted: no division or sine inside the loop
     axle = p[P_B_A] / (r_wheel * r_wheel)
     gear_over_r = gear / r_wheel
@@ -182,6 +265,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     last_i = t_table.shape[1] - 2
 
     i_ref = c[C_I_REF]
+    fault_word = int(c[C_FAULTS])
     hold = c[C_HOLD] != 0.0
     f_load = c[C_F_LOAD]
     f_grade = m_g * math.sin(c[C_GRADE])
@@ -214,6 +298,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     e_dc = 0.0
     e_cu = 0.0
     e_em = 0.0
+    e_extra = np.zeros(2)  # device and iron loss (J)
     e_loss = 0.0
     e_grade = 0.0
     sum_v = 0.0
@@ -265,6 +350,8 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
                                 trace[row_blk[m], TR_PHASE + q + k] = 0.0
                     continue
             mode = modes[k]
+            fault = (fault_word >> (2 * k)) & 3
+            plain = not extended or (fault == 0 and not losses)  # the paper's converter
             j_f = cells[k, 0]
             kk_f = cells[k, 1]
             kt_f = cells[k, 2]
@@ -292,24 +379,25 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
                 if psi > psi_max:
                     over_blk[m] = True
                 mode, s = update_hysteresis(mode, i_ph, i_ref, half_band, in_win, chop_level)
-                u = s * u_dc
-                # eq 12, ψ += (u − R·i)·dt with i = α + β·ψ: one multiply-add on the flux's chain
-                psi_new = psi * (1.0 - beta * r_dt) + (u - r_s * alpha) * dt
-                h = dt
-                if psi_new < 0.0:
-                    # the flux reaches zero within the sub-step: the diode stops conducting there
-                    h = dt * psi / (psi - psi_new)
-                    psi_new = 0.0
-                    i_mid = 0.5 * i_ph
-                    if not in_win:
+                if plain:
+                    u = s * u_dc
+                    # eq 12, ψ += (u − R·i)·dt with i = α + β·ψ: one multiply-add on the flux's
+                    # chain
+                    psi_new = psi * (1.0 - beta * r_dt) + (u - r_s * alpha) * dt
+                    h, psi_new, i_mid, ended = flux_step_end(psi, psi_new, i_ph, alpha, beta, dt,
+                                                             False)
+                    if ended and not in_win:
                         mode = MODE_IDLE
+                    e_dc += u * i_mid * h
+                    e_cu += r_s * i_ph * i_mid * h
                 else:
-                    # mean current over the sub-step: i is affine in ψ within the cell, so
-                    # ∫i dψ = i_mid·Δψ exactly and the energy books balance for this scheme
-                    i_mid = 0.5 * (i_ph + max(alpha + beta * psi_new, 0.0))
+                    mode, u, psi_new, d_dc, d_dev, d_cu, d_fe = extended_substep(
+                        p, fault, mode, s, psi, i_ph, alpha, beta, in_win, dt)
+                    e_dc += d_dc
+                    e_cu += d_cu
+                    e_extra[0] += d_dev  # in memory: the common path keeps its registers
+                    e_extra[1] += d_fe
                 psi = psi_new
-                e_dc += u * i_mid * h
-                e_cu += r_s * i_ph * i_mid * h
                 x_i = i_ph * inv_d_i
                 kt, kt_f = grid_cell(x_i, kt, kt_f, last_i)
                 t_blk[m] += bilinear(t_table, j, w_th, kt, x_i - kt_f)  # eq 13, phase by phase
@@ -397,4 +485,6 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     y[Y_V_MEAN] = sum_v * inv_n
     y[Y_OMEGA_MEAN] = sum_omega * inv_n
     y[Y_OVERFLOW] = n_over
+    y[Y_E_DEVICE] = e_extra[0]
+    y[Y_E_IRON] = e_extra[1]
     return n_rec

@@ -1,0 +1,126 @@
+"""How far the paper's seven claims hold when the calibration moves: one parameter at a time.
+
+The default preset's bus voltage, ``paper_braking``'s cruise speed, the pole arcs, the assumed
+drag terms and the current limit are calibrations or assumptions (:mod:`ev_srm_env.params`),
+not the paper's figures. :func:`run_variant` moves one of them (:data:`STUDY` names them and
+their values), rebuilds the control tables where the sweep depends on it (motor and converter:
+:func:`ev_srm_env.steady_state.build_control_tables`), runs both controllers on
+``paper_cycle`` and ``paper_braking`` and returns each claim's margin
+(:attr:`agents.paper.Claim.margin`, > 0 holds). ``python scripts/sensitivity.py`` runs the study.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from ev_srm_env.magnetics import static_torque
+from ev_srm_env.params import PlantParams, paper_1hp_8_6
+from ev_srm_env.plant import Plant
+from ev_srm_env.steady_state import (
+    DEFAULT_CURRENTS,
+    ControlTables,
+    build_control_tables,
+    control_fingerprint,
+    load_control_tables,
+)
+
+from .paper import CRUISE, Claim, check_claims, run_experiments
+
+DEG = math.pi / 180
+
+
+def _bus(p: PlantParams, value: float) -> PlantParams:
+    return p._replace(converter=p.converter._replace(u_dc=value))
+
+
+def _arcs(p: PlantParams, value: float) -> PlantParams:
+    """``value``: the unaligned flat zone (deg) of an 8/6 machine; β_r = β_s + 2° (a 1°
+    aligned plateau either side), except 0: the default half-period arcs."""
+    if value == 0.0:
+        return p
+    beta_s = 29.0 - value
+    return p._replace(motor=p.motor._replace(beta_s=beta_s * DEG, beta_r=(beta_s + 2.0) * DEG))
+
+
+def _drag(p: PlantParams, value: float) -> PlantParams:
+    d = paper_1hp_8_6()
+    return p._replace(motor=p.motor._replace(b_m=value * d.motor.b_m),
+                      drivetrain=p.drivetrain._replace(k_coupling=value * d.drivetrain.k_coupling))
+
+
+def _limit(p: PlantParams, value: float) -> PlantParams:
+    return p._replace(converter=p.converter._replace(i_max=value))
+
+
+class Parameter(NamedTuple):
+    """One axis of the study."""
+
+    label: str
+    """What moves, with its unit."""
+    axis: str
+    """A short form of the label, for a figure's axis."""
+    values: tuple[float, ...]
+    """The values studied; :attr:`default` among them."""
+    default: float
+    apply: Callable[[PlantParams, float], PlantParams] | None
+    """The preset with the value; None for the cruise speed (a scenario's, not the plant's)."""
+    tables: bool
+    """Whether the control tables depend on it (they are rebuilt)."""
+
+
+STUDY = {
+    "u_dc": Parameter("bus voltage (V)", "bus voltage (V)", (19.2, 21.6, 24.0, 26.4, 28.8), 24.0,
+                      _bus, True),
+    "cruise": Parameter("paper_braking's cruise speed (m/s)", "cruise speed (m/s)",
+                        (0.30, 0.34, 0.38, 0.42, 0.46, 0.50), CRUISE, None, False),
+    "arcs": Parameter("unaligned flat zone (deg; pole arcs β_s = 29° − zone, β_r = β_s + 2°)",
+                      "unaligned flat zone (deg)", (0.0, 2.0, 5.0, 8.0), 0.0, _arcs, True),
+    "drag": Parameter("rotor friction and coupling drag (× the assumed values)",
+                      "drag (× assumed)", (0.0, 0.5, 1.0, 2.0), 1.0, _drag, False),
+    "i_max": Parameter("current limit (A)", "current limit (A)", (5.0, 6.0, 7.0), 6.0, _limit,
+                       True),
+}
+"""The study's parameters, one at a time around the default preset."""
+
+
+def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
+    """Control tables for ``params``: the shipped ones where the sweep does not depend on what
+    moved (held-speed sweeps see neither the vehicle, the coupling nor the rotor friction: the
+    shipped tables with ``params``' fingerprint), else rebuilt, with the current grid up to the
+    limit and the torque commands past the proposed sweep's peak."""
+    plant = Plant(params)
+    if not rebuild:
+        return load_control_tables()._replace(fingerprint=control_fingerprint(plant))
+    i_max = params.converter.i_max
+    currents = tuple(np.arange(0.5, i_max + 1e-9, 0.5).tolist())
+    if currents == DEFAULT_CURRENTS and params == paper_1hp_8_6():
+        return load_control_tables()
+    # torque commands past the proposed sweep's peak: 1.3 × the static peak at the limit
+    # (4.1 against 3.3 N·m at the default's 6 A)
+    theta = np.linspace(0.0, params.motor.period, 721)
+    top = 1.3 * float(np.max(static_torque(theta, i_max, params.motor)))
+    return build_control_tables(plant, i_ref=currents,
+                                torque_cmd=tuple(0.1 * k for k in range(math.ceil(top * 10) + 1)))
+
+
+def run_variant(name: str, value: float, seeds=(0,)) -> list[Claim]:
+    """The seven claims with :data:`STUDY`'s parameter ``name`` at ``value`` (the rest the
+    default preset), on the first of ``seeds``."""
+    try:
+        param = STUDY[name]
+    except KeyError:
+        raise ValueError(f"unknown study parameter {name!r}; use one of {sorted(STUDY)}") from None
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"{name} must be a finite value ≥ 0, got {value!r}")
+    base = paper_1hp_8_6()
+    if param.apply is None:
+        runs = run_experiments(seeds=seeds, cruise=value)
+        return check_claims(runs, load_control_tables(), cruise=value)
+    params = param.apply(base, value).check()
+    tables = tables_for(params, param.tables)
+    runs = run_experiments(seeds=seeds, params=params, tables=tables)
+    return check_claims(runs, tables)

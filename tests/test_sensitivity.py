@@ -1,0 +1,54 @@
+"""The sensitivity study's machinery (agents.sensitivity): variants, their tables, and one edge
+of the window the README states."""
+
+import math
+import re
+
+import pytest
+
+from agents.sensitivity import STUDY, run_variant, tables_for
+from ev_srm_env.plant import Plant
+from ev_srm_env.steady_state import check_control_tables
+
+
+def test_every_parameter_studies_its_default_and_moves_what_it_names():
+    from ev_srm_env.params import paper_1hp_8_6
+
+    base = paper_1hp_8_6()
+    for name, p in STUDY.items():
+        assert p.default in p.values, name
+        if p.apply is not None:
+            assert p.apply(base, p.default) == base, name  # the default value is the preset
+    assert STUDY["u_dc"].apply(base, 26.4).converter.u_dc == 26.4
+    arcs = STUDY["arcs"].apply(base, 8.0).motor
+    assert (arcs.beta_s + arcs.beta_r) / 2 == pytest.approx(base.motor.theta_aligned
+                                                             - math.radians(8.0))
+
+
+def test_tables_that_do_not_depend_on_the_variant_are_the_shipped_ones_relabelled():
+    """Held-speed sweeps see no rotor friction or coupling drag: the drag variant reuses the
+    shipped tables, accepted by its plant."""
+    from ev_srm_env.params import paper_1hp_8_6
+
+    params = STUDY["drag"].apply(paper_1hp_8_6(), 2.0)
+    tables = tables_for(params, rebuild=False)
+    check_control_tables(Plant(params), tables)
+
+
+def test_bad_variants_are_refused():
+    with pytest.raises(ValueError, match="unknown study parameter"):
+        run_variant("voltage", 24.0)
+    with pytest.raises(ValueError, match="u_dc"):
+        run_variant("u_dc", -1.0)
+
+
+@pytest.mark.slow
+def test_a_flat_unaligned_zone_lets_the_normal_angles_reach_top_speed():
+    """An 8° unaligned flat zone (pole arcs 21°/23°): the current under the fixed angles 1°/16°
+    rises before the inductance does, so the normal controller reaches past 0.6 m/s and claim 2
+    fails (the edge of the window the README states); the proposed controller still
+    accelerates faster (claim 1)."""
+    claims = {c.number: c for c in run_variant("arcs", 8.0)}
+    assert not claims[2].holds and claims[1].holds
+    normal = float(re.search(r"([\d.]+) vs ([\d.]+) m/s", claims[2].evidence).group(2))
+    assert normal > 0.6
