@@ -33,9 +33,24 @@ class Claim(NamedTuple):
     holds: bool
     evidence: str
     margin: float
-    """By how much it holds: the smallest of its conditions' relative margins (each the share
-    by which a quantity beats its threshold, e.g. (t_normal − t_proposed)/t_normal); > 0
-    exactly when it holds."""
+    """By how much it holds: the smallest of its conditions' margins, > 0 exactly when it
+    holds. A comparison's margin is the share by which a quantity beats its threshold, e.g.
+    (t_normal − t_proposed)/t_normal; a reference reached or held within a tolerance (claims
+    2 and 6) counts the share of the tolerance left, at most 1."""
+
+
+def _over(a: float, b: float) -> float:
+    """The share by which ``a`` exceeds ``b`` ≥ 0: a/b − 1 (± inf or 0 for b = 0)."""
+    if b == 0.0:
+        return math.inf if a > 0.0 else (0.0 if a == 0.0 else -math.inf)
+    return a / b - 1.0
+
+
+def _under(a: float, b: float) -> float:
+    """The share by which ``a`` ≥ 0 stays below ``b`` ≥ 0: 1 − a/b (0 or −inf for b = 0)."""
+    if b == 0.0:
+        return 0.0 if a == 0.0 else -math.inf
+    return 1.0 - a / b
 
 
 def _claim(number: int, text: str, margins, evidence: str) -> Claim:
@@ -93,14 +108,15 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     t98_f = dict(met["fixed", "paper_cycle"]["t98"])
     t98_l = dict(met["lut", "paper_cycle"]["t98"])
     claims.append(_claim(1, "the proposed controller accelerates faster (98 % of each step)",
-                         [1.0 - t98_l[lv] / t98_f[lv] for lv in (0.3, 0.6)],
+                         [_under(t98_l[lv], t98_f[lv]) for lv in (0.3, 0.6)],
                         "; ".join(f"{lv} m/s in {t98_l[lv]:.3f} s vs {t98_f[lv]:.3f} s"
                                   for lv in (0.3, 0.6))))
 
     top = {name: float(r["v"][_at(r, 3.5):_at(r, 7.0)].max()) for name, r in (("f", fc),
                                                                               ("l", lc))}
     claims.append(_claim(2, "it reaches a higher vehicle velocity; the normal one cannot reach "
-                            "0.6 m/s", [top["l"] / (0.98 * 0.6) - 1.0, 1.0 - top["f"] / 0.6],
+                            "0.6 m/s", [min((top["l"] - 0.98 * 0.6) / (0.02 * 0.6), 1.0),
+                                        _under(top["f"], 0.98 * 0.6)],
                         f"top speed over 3.5–7 s {top['l']:.3f} vs {top['f']:.3f} m/s"))
 
     # the first acceleration: both at the 6 A limit from rest
@@ -112,20 +128,20 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
                    for s in six]
     claims.append(_claim(3, "more motor torque with the same phase current (steady state at the "
                             "same i_ref; in the cycle's first acceleration, with less)",
-                         [torque["l"] / (1.1 * torque["f"]) - 1.0,
-                          1e-9 + 1.0 - peak["l"] / peak["f"], min(sweep_ratio) / 2.0 - 1.0],
+                         [_over(torque["l"], 1.1 * torque["f"]),
+                          1e-9 + _under(peak["l"], peak["f"]), min(sweep_ratio) / 2.0 - 1.0],
                         f"first acceleration at i_ref {peak['l']:.2f} vs {peak['f']:.2f} A: mean "
                         f"torque {torque['l']:.3f} vs {torque['f']:.3f} N·m; steady state at 6 A:"
                         f" ×{sweep_ratio[0]:.1f} at 300 rpm, ×{sweep_ratio[1]:.1f} at 600 rpm"))
 
     dist = (met["lut", "paper_cycle"]["distance"], met["fixed", "paper_cycle"]["distance"])
-    claims.append(_claim(4, "greater distance over the cycle", [dist[0] / dist[1] - 1.0],
+    claims.append(_claim(4, "greater distance over the cycle", [_over(dist[0], dist[1])],
                         f"{dist[0]:.3f} vs {dist[1]:.3f} m"))
 
     cpsr = (constant_power_ratio(tables.proposed), constant_power_ratio(tables.fixed))
     peak_p = (envelope(tables.proposed)[1].max(), envelope(tables.fixed)[1].max())
     claims.append(_claim(5, "an extended constant-power region on the torque/power–speed envelope",
-                         [cpsr[0] / (2 * cpsr[1]) - 1.0],
+                         [_over(cpsr[0], 2 * cpsr[1])],
                         f"speed range at ≥ 80 % of peak power ×{cpsr[0]:.2f} vs ×{cpsr[1]:.2f} "
                         f"(peak power {peak_p[0]:.0f} vs {peak_p[1]:.0f} W)"))
 
@@ -143,8 +159,8 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     back = {name: time_to(r, 14.0, lambda v: v >= 0.98 * cruise) for name, r in (("f", fb),
                                                                                  ("l", lb))}
     claims.append(_claim(7, "it responds faster to the shifted angle and re-accelerates faster "
-                            "when it ends", [1.0 - brake["l"] / brake["f"],
-                                             1.0 - back["l"] / back["f"]],
+                            "when it ends", [_under(brake["l"], brake["f"]),
+                                             _under(back["l"], back["f"])],
                          f"speed halved {brake['l']:.3f} vs {brake['f']:.3f} s after the shift; "
                          f"98 % of {cruise:g} m/s {back['l']:.3f} vs {back['f']:.3f} s after it "
                          f"ends"))

@@ -38,8 +38,9 @@ def _bus(p: PlantParams, value: float) -> PlantParams:
 
 
 def _arcs(p: PlantParams, value: float) -> PlantParams:
-    """``value``: the unaligned flat zone (deg) of an 8/6 machine; β_r = β_s + 2° (a 1°
-    aligned plateau either side), except 0: the default half-period arcs."""
+    """``value``: the flat zone (deg) either side of the unaligned position of an 8/6 machine;
+    β_r = β_s + 2° (a 1° aligned plateau either side), except 0: the default half-pitch
+    arcs."""
     if value == 0.0:
         return p
     beta_s = 29.0 - value
@@ -77,8 +78,9 @@ STUDY = {
                       _bus, True),
     "cruise": Parameter("paper_braking's cruise speed (m/s)", "cruise speed (m/s)",
                         (0.30, 0.34, 0.38, 0.42, 0.46, 0.50), CRUISE, None, False),
-    "arcs": Parameter("unaligned flat zone (deg; pole arcs β_s = 29° − zone, β_r = β_s + 2°)",
-                      "unaligned flat zone (deg)", (0.0, 2.0, 5.0, 8.0), 0.0, _arcs, True),
+    "arcs": Parameter("flat zone either side of unaligned (deg; pole arcs β_s = 29° − zone, "
+                      "β_r = β_s + 2°)", "flat zone past unaligned (deg)", (0.0, 2.0, 5.0, 8.0),
+                      0.0, _arcs, True),
     "drag": Parameter("rotor friction and coupling drag (× the assumed values)",
                       "drag (× assumed)", (0.0, 0.5, 1.0, 2.0), 1.0, _drag, False),
     "i_max": Parameter("current limit (A)", "current limit (A)", (5.0, 6.0, 7.0), 6.0, _limit,

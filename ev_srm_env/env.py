@@ -490,7 +490,7 @@ class EVSRMEnv(gym.Env):
         self.max_steps = int(math.ceil(self.scenario.duration / self.control_dt - 1e-9))
         times = np.arange(self.max_steps + 1) * self.control_dt
         speed = self.scenario.speed
-        # rows: v_ref, three previews, f_load, offset, grade, accel (64 bytes a step)
+        # rows: v_ref, three previews, f_load, offset, grade, accel, faults (72 bytes a step)
         v_ref = speed(times)
         accel = (speed(times + self.control_dt) - v_ref) / self.control_dt
         self._schedule = np.column_stack([v_ref, *(speed(times + p) for p in self.preview),

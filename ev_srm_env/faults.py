@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
+
 from .kernels import layout as L
 
 PHASE_FAULTS = {"healthy": L.PHASE_HEALTHY, "open": L.PHASE_OPEN,
@@ -23,13 +25,14 @@ MAX_PHASES = 16
 
 def fault_word(faults: Mapping[int, str] | int, phases: int = MAX_PHASES) -> int:
     """The fault word of ``faults``, a mapping of phase index (0 … ``phases`` − 1) to a kind of
-    :data:`PHASE_FAULTS` (phases not named stay healthy), or a word already (checked).
-    Raises ``ValueError`` naming a bad phase or kind."""
+    :data:`PHASE_FAULTS` (phases not named stay healthy), or a word already (an integer,
+    checked). Raises ``ValueError`` naming a bad phase, kind or word, ``TypeError`` for
+    anything else (a bool, a float, a string)."""
     if isinstance(faults, bool):
         raise TypeError(f"faults must be a mapping of phase to kind or a fault word, got "
                         f"{faults!r}")
-    if isinstance(faults, int):
-        word = faults
+    if isinstance(faults, (int, np.integer)):
+        word = int(faults)
         if not 0 <= word < 4 ** phases:
             raise ValueError(f"fault word must be in [0, 4**{phases}) for {phases} phases, got "
                              f"{word}")
@@ -39,12 +42,13 @@ def fault_word(faults: Mapping[int, str] | int, phases: int = MAX_PHASES) -> int
                         f"fault word, got {faults!r}")
     word = 0
     for phase, kind in faults.items():
-        if isinstance(phase, bool) or not isinstance(phase, int) or not 0 <= phase < phases:
+        if (isinstance(phase, bool) or not isinstance(phase, (int, np.integer))
+                or not 0 <= phase < phases):
             raise ValueError(f"fault phase must be an integer in [0, {phases}), got {phase!r}")
         if kind not in PHASE_FAULTS:
             raise ValueError(f"fault kind of phase {phase} must be one of {sorted(PHASE_FAULTS)},"
                              f" got {kind!r}")
-        word |= PHASE_FAULTS[kind] << (2 * phase)
+        word |= PHASE_FAULTS[kind] << (2 * int(phase))
     return word
 
 

@@ -117,8 +117,8 @@ class MagneticTables(NamedTuple):
 def shape_function(theta: np.ndarray, period: float,
                    arcs: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """f(θ) (-) and df/dθ (1/rad) at angles ``theta`` (rad), any real value, for a machine of
-    electrical ``period`` (rad) with stator and rotor pole ``arcs`` (β_s, β_r) (rad; default
-    half the period each).
+    rotor pole pitch ``period`` (rad) with stator and rotor pole ``arcs`` (β_s, β_r) (rad, in
+    the same rotor angle; default half the pitch each).
 
     The poles start to overlap at θ_1 = θ_a − (β_s + β_r)/2 from unaligned and overlap fully at
     θ_2 = θ_a − |β_s − β_r|/2 (θ_a = period/2, aligned): f = 0 over the unaligned zone

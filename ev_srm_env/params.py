@@ -16,10 +16,11 @@ Default preset :func:`paper_1hp_8_6`
   gives none of these values: they are assumed, chosen so that the machine's torque and
   inductance ratio L_d/L_q = 20 are those of a small 8/6 machine and the paper's claims hold at
   24 V (the sensitivity study, ``python scripts/sensitivity.py``, states how far they hold).
-  The pole arcs default to half the period each (no flat inductance zones), the profile this
-  calibration was made with; literature-typical 8/6 arcs (β_s ≈ 21°, β_r ≈ 23°, inside
-  Lawrenson's feasible triangle β_s ≥ stroke, β_r ≥ β_s, β_s + β_r ≤ 2π/N_r) give an 8° flat
-  unaligned zone, with which the calibration fails (the study's ``arcs`` rows).
+  The pole arcs default to half the rotor pole pitch each (no flat inductance zones), the
+  profile this calibration was made with; literature-typical 8/6 arcs (β_s ≈ 21°, β_r ≈ 23°,
+  inside Lawrenson's feasible triangle β_s ≥ stroke, β_r ≥ β_s, β_s + β_r ≤ 2π/N_r) give a flat
+  unaligned zone of 8° either side, with which the calibration fails (the study's ``arcs``
+  rows).
   "1 HP" is the paper's label for the machine class, not this model's rating: on the paper's
   50 kg vehicle at up to 0.6 m/s (600 rpm) the drive delivers at most about 110 W of shaft
   power, a seventh of 1 HP (746 W): the largest period-mean T_e·ω_m of the look-up-table
@@ -125,17 +126,20 @@ class MotorParams(NamedTuple):
     """Rotor inertia J (kg·m²), eq 14."""
     b_m: float = 5e-4
     """Rotor viscous friction (N·m·s/rad), the K·ω_m term of eq 14."""
-    beta_s: float = math.pi / 6
-    """Stator pole arc β_s (rad). With ``beta_r`` it sets the inductance profile's zones
-    (:func:`ev_srm_env.magnetics.shape_function`): unaligned flat over θ_a − (β_s + β_r)/2, the
-    overlap ramp, aligned flat over |β_s − β_r|. The default, 30° = half the 8/6 machine's
-    period like ``beta_r``, leaves no flat zone (the profile of the calibration)."""
-    beta_r: float = math.pi / 6
-    """Rotor pole arc β_r (rad); see ``beta_s``."""
+    beta_s: float = 0.0
+    """Stator pole arc β_s (rad), or 0 with ``beta_r`` 0: half the rotor pole pitch each (the
+    default). The arcs set the inductance profile's zones
+    (:func:`ev_srm_env.magnetics.shape_function`): flat at L_q for θ_a − (β_s + β_r)/2 either
+    side of unaligned (2π/N_r − β_s − β_r in all), the overlap ramp, flat at the aligned curve
+    over |β_s − β_r|. Half-pitch arcs leave no flat zone (the profile of the calibration)."""
+    beta_r: float = 0.0
+    """Rotor pole arc β_r (rad), or 0 with ``beta_s`` 0 (see ``beta_s``)."""
 
     @property
     def pole_arcs(self) -> tuple[float, float]:
-        """(β_s, β_r) (rad)."""
+        """(β_s, β_r) (rad), half the rotor pole pitch each where they are 0."""
+        if self.beta_s == 0.0 and self.beta_r == 0.0:
+            return 0.5 * self.period, 0.5 * self.period
         return self.beta_s, self.beta_r
 
     @property
@@ -173,13 +177,15 @@ class MotorParams(NamedTuple):
                  f"> l_sat·i_m = {self.l_sat * self.i_m} Wb (K1 > 0)", self.psi_m)
         _require(self.j_m > 0, n + "j_m", "> 0 kg·m²", self.j_m)
         _require(self.b_m >= 0, n + "b_m", "≥ 0 N·m·s/rad", self.b_m)
-        for field in ("beta_s", "beta_r"):
-            value = getattr(self, field)
-            _require(0 < value <= self.period, n + field, f"in (0, {self.period:.6g}] rad (one "
-                     f"rotor pole pitch)", value)
-        _require(self.beta_s + self.beta_r <= self.period * (1 + 1e-12), n + "beta_s + beta_r",
-                 f"≤ the rotor pole pitch {self.period:.6g} rad (the poles may not overlap at the"
-                 f" unaligned position)", self.beta_s + self.beta_r)
+        if (self.beta_s, self.beta_r) != (0.0, 0.0):  # both 0: the default, half-pitch arcs
+            for field in ("beta_s", "beta_r"):
+                value = getattr(self, field)
+                _require(0 < value <= self.period, n + field, f"in (0, {self.period:.6g}] rad "
+                         f"(one rotor pole pitch), or both arcs 0", value)
+            _require(self.beta_s + self.beta_r <= self.period * (1 + 1e-12),
+                     n + "beta_s + beta_r", f"≤ the rotor pole pitch {self.period:.6g} rad (the "
+                     f"poles may not overlap at the unaligned position)",
+                     self.beta_s + self.beta_r)
         return self
 
 
@@ -284,8 +290,10 @@ class LossParams(NamedTuple):
       loss model p = k_e·(dB/dt)² per unit volume with B = ψ/(N·A): G_fe = k_e·V_fe/(N·A)²
       (:func:`eddy_conductance`). Booked as ``e_iron``. It follows each phase's flux waveform,
       which in an SRM is far from sinusoidal, and so charges the fast flux changes of chopping
-      and demagnetisation. The hysteresis term (∝ B_peak^α per cycle) and excess loss are not
-      modelled; nor is the iron loss's share in the pole yokes of neighbouring phases.
+      and demagnetisation. The hysteresis controller, ``i_rms``, ``i_peak`` and the trace see
+      the magnetising current, not the terminal current with the core's share. The hysteresis
+      term (∝ B_peak^α per cycle) and excess loss are not modelled; nor is the iron loss's
+      share in the pole yokes of neighbouring phases.
     """
 
     v_switch: float = 0.0
@@ -389,10 +397,11 @@ class PlantParams(NamedTuple):
                 f"SimParams.dt = {self.sim.dt} s is too coarse for u_dc = {self.converter.u_dc} V:"
                 f" one sub-step moves the current by {di_step:.3g} A, more than half the "
                 f"{self.converter.band} A hysteresis band; use dt ≤ {dt_ok:.3g} s")
-        drop = max(2 * self.losses.v_switch, 2 * self.losses.v_diode)
-        if drop >= 0.5 * self.converter.u_dc:
-            raise ValueError(f"LossParams: the drops of two devices ({drop:g} V) must stay below "
-                             f"half the bus voltage u_dc = {self.converter.u_dc} V")
+        for field in ("v_switch", "v_diode"):
+            drop = 2 * getattr(self.losses, field)
+            if drop >= 0.5 * self.converter.u_dc:
+                raise ValueError(f"LossParams.{field}: two devices' drop ({drop:g} V) must stay "
+                                 f"below half the bus voltage u_dc = {self.converter.u_dc} V")
         return self
 
     @property
@@ -427,16 +436,14 @@ def paper_1hp_8_6() -> PlantParams:
 def srm_6_4_3ph() -> PlantParams:
     """An illustrative 3-phase 6/4 SRM (30° stroke) on the paper's vehicle; not calibrated."""
     motor = MotorParams(phases=3.0, stator_poles=6.0, rotor_poles=4.0, r_s=1.8, l_q=12e-3,
-                        l_d=0.25, l_sat=5e-3, i_m=6.0, psi_m=0.26, j_m=0.004, b_m=5e-4,
-                        beta_s=math.pi / 4, beta_r=math.pi / 4)
+                        l_d=0.25, l_sat=5e-3, i_m=6.0, psi_m=0.26, j_m=0.004, b_m=5e-4)
     return _assemble(motor, ConverterParams(), VehicleParams())
 
 
 def srm_12_8_3ph() -> PlantParams:
     """An illustrative 3-phase 12/8 SRM (15° stroke) on the paper's vehicle; not calibrated."""
     motor = MotorParams(phases=3.0, stator_poles=12.0, rotor_poles=8.0, r_s=1.6, l_q=10e-3,
-                        l_d=0.22, l_sat=5e-3, i_m=6.0, psi_m=0.21, j_m=0.004, b_m=5e-4,
-                        beta_s=math.pi / 8, beta_r=math.pi / 8)
+                        l_d=0.22, l_sat=5e-3, i_m=6.0, psi_m=0.21, j_m=0.004, b_m=5e-4)
     return _assemble(motor, ConverterParams(), VehicleParams())
 
 

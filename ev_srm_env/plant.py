@@ -180,7 +180,7 @@ class Plant:
         ``None``.
         """
         self._set_commands(theta_on, theta_off, i_ref, f_load, grade, offset)
-        self.cmd[L.C_FAULTS] = fault_word(faults, self.phases) if faults else 0.0
+        self.cmd[L.C_FAULTS] = fault_word(faults, self.phases)
         self.cmd[L.C_HOLD] = 1.0 if hold_speed else 0.0
         n_sub = _positive_int(n_sub, "n_sub")
         every = _positive_int(trace_every, "trace_every") if trace_every else 1

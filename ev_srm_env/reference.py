@@ -37,6 +37,10 @@ from .faults import MAX_PHASES, PHASE_FAULTS, fault_word
 DEG = math.pi / 180
 
 
+_NO_FAULTS = np.zeros(1)
+_NO_FAULTS.setflags(write=False)  # the shared default of a Scenario built without fault events
+
+
 class Scenario(NamedTuple):
     """Breakpoints of a driving scenario (SI). Build one with the functions of this module."""
 
@@ -59,9 +63,9 @@ class Scenario(NamedTuple):
     """Times (s) from which each grade holds, increasing from 0."""
     grade: np.ndarray
     """Road grade φ (rad), positive uphill."""
-    fault_t: np.ndarray = np.zeros(1)
+    fault_t: np.ndarray = _NO_FAULTS
     """Times (s) from which each phase-fault word holds, increasing from 0."""
-    fault: np.ndarray = np.zeros(1)
+    fault: np.ndarray = _NO_FAULTS
     """Phase-fault words (:func:`ev_srm_env.faults.fault_word`; 0 = every phase healthy)."""
 
     def speed(self, t):
@@ -161,7 +165,9 @@ def _fault_events(faults) -> list[np.ndarray]:
             raise ValueError(f"faults must be (time, faults) pairs, got {pair!r}")
         t, f = pair
         times.append(V.number("fault time", t, lo=0.0, unit="s"))
-        if isinstance(f, (float, np.floating, np.integer)) and float(f).is_integer():
+        if isinstance(f, (float, np.floating, np.integer)) and not isinstance(f, bool):
+            if not float(f).is_integer():
+                raise ValueError(f"a fault word must be an integer, got {f!r}")
             f = int(f)  # a word, e.g. read back from a Scenario's array
         words.append(float(fault_word(f)))
     tt = np.array(times)
@@ -206,11 +212,12 @@ def paper_braking(cruise: float = 0.38) -> Scenario:
     of 60 N acts over 4.5–14 s, and the angle shift delaying the excitation is 20° over 10–12 s
     and 30° over 12–14 s.
 
-    The paper gives no cruise speed. The project's calibration puts it in 0.34–0.40 m/s, where the
-    proposed controller can still hold the speed under the 60 N load (76 N with the road load at
-    0.38 m/s, about 0.79 N·m at the motor with the drivetrain drag) while the fixed-angle one
-    sags. 0.38 m/s leaves margin at both ends; the
-    baseline controllers will confirm it.
+    The paper gives no cruise speed. 0.38 m/s is the project's choice: there the proposed
+    controller holds the speed under the 60 N load (76 N with the road load, about 0.79 N·m at
+    the motor with the drivetrain drag) while the fixed-angle one sags. The sensitivity study
+    (``python scripts/sensitivity.py``) finds claim 6 holding at 0.38–0.50 m/s and failing at
+    0.34 and below, where the fixed-angle controller sags by less than 0.03 m/s: 0.38 is at the
+    window's lower edge.
     """
     return make_scenario("paper_braking", 15.0, [0, 1, 1, 15], [0, 0, cruise, cruise],
                          load=[(0, 0), (4.5, 60), (14, 0)],
@@ -464,7 +471,8 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
     of 5–35° lasting 0.5–3 s, like ``paper_braking``'s: a position-sensor offset) and ``fault``
     (in :data:`FAULT_PROBABILITY` of the profiles one of the ``phases`` phases fails, open,
     stuck off or stuck on alike, at a time uniform in the middle 80 % of the profile, for good:
-    :mod:`ev_srm_env.faults`). ``wind`` and
+    :mod:`ev_srm_env.faults`; it draws after the others, so the profile stays the same, but
+    the env's later draws of mass and wind move on). ``wind`` and
     ``mass`` are vehicle parameters, which the env draws. Each switch draws after the ones
     before it in this list, so enabling ``shift`` leaves the rest of a seed's profile as it was.
     """
@@ -476,9 +484,10 @@ def random_scenario(rng: np.random.Generator, duration: float = 20.0, v_top: flo
                         unit="s")
     v_top = V.number("random_scenario: v_top", v_top, lo=0.0, lo_open=True, hi=MAX_SPEED)
     a_max = V.number("random_scenario: a_max", a_max, lo=0.0, lo_open=True)
-    if (isinstance(phases, bool) or not isinstance(phases, (int, np.integer))
-            or not 2 <= phases <= MAX_PHASES):
-        raise ValueError(f"random_scenario: phases must be an integer in [2, {MAX_PHASES}], got "
+    top = MAX_PHASES if "fault" in randomize else 10_000  # a fault word holds 16 phases
+    if isinstance(phases, bool) or not isinstance(phases, (int, np.integer)) or not (
+            2 <= phases <= top):
+        raise ValueError(f"random_scenario: phases must be an integer in [2, {top}], got "
                          f"{phases!r}")
     t = float(rng.uniform(0.2, 1.0))
     times, speeds = [0.0, t], [0.0, 0.0]

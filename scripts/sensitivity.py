@@ -2,7 +2,7 @@
 ``paper_braking``'s cruise speed, the pole arcs, the assumed drag terms and the current limit,
 one at a time around the default preset (:mod:`agents.sensitivity`).
 
-    python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, about 10 min
+    python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, 3–5 min
     python scripts/sensitivity.py --only u_dc cruise
 
 A claim's margin (:attr:`agents.paper.Claim.margin`) is the smallest share by which its

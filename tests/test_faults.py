@@ -10,7 +10,7 @@ from ev_srm_env.env import EVSRMEnv
 from ev_srm_env.faults import PHASE_FAULTS, fault_kinds, fault_word
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.plant import Plant
-from ev_srm_env.reference import make_scenario, random_scenario
+from ev_srm_env.reference import Scenario, make_scenario, random_scenario
 from ev_srm_env.vector import EVSRMVectorEnv
 
 DEG = math.pi / 180
@@ -96,10 +96,15 @@ def test_fault_words_and_their_errors():
                        ({True: "open"}, "phase")):
         with pytest.raises(ValueError, match=match):
             fault_word(bad, 4)
-    with pytest.raises(TypeError):
-        fault_word("open", 4)
+    assert fault_word(np.int64(word), 4) == word and fault_word({np.int64(3): "stuck_on"}) == \
+        L.PHASE_STUCK_ON * 4 ** 3
+    for bad in ("open", 1.0, False, None):
+        with pytest.raises(TypeError):
+            fault_word(bad, 4)
     with pytest.raises(ValueError, match="fault"):
         Plant().step(0.0, 15 * DEG, 1.0, 10, faults={7: "open"})
+    with pytest.raises(TypeError):
+        Plant().step(0.0, 15 * DEG, 1.0, 10, faults=False)
 
 
 @pytest.mark.slow
@@ -135,9 +140,15 @@ def test_faults_as_scenario_events_in_the_env_and_the_batch():
 def test_bad_fault_events_are_refused():
     for faults, match in (([(0.5, 0)], "start at 0"), ([(0, 0), (0, 1)], "increase"),
                           ([(0, 0), (1, {0: "gone"})], "kind"), ("open", "pairs"),
-                          ([(0, 0, 1)], "pairs"), ([(-1.0, 0)], "fault time")):
+                          ([(0, 0, 1)], "pairs"), ([(-1.0, 0)], "fault time"),
+                          ([(0, 0), (1, 2.5)], "integer")):
         with pytest.raises(ValueError, match=match):
             make_scenario("x", 2.0, [0, 2], [0, 0.1], faults=faults)
+    # a Scenario built by hand without faults shares one read-only default: no write leaks
+    plain = make_scenario("x", 2.0, [0, 2], [0, 0.1])._replace(fault_t=Scenario._field_defaults[
+        "fault_t"], fault=Scenario._field_defaults["fault"])
+    with pytest.raises(ValueError, match="read-only"):
+        plain.fault[0] = 1.0
 
 
 def test_the_fault_randomisation():
@@ -158,6 +169,9 @@ def test_the_fault_randomisation():
     assert 18 <= faulted <= 42
     with pytest.raises(ValueError, match="phases"):
         random_scenario(np.random.default_rng(0), 10.0, phases=1)
+    with pytest.raises(ValueError, match="phases"):  # a fault word holds 16 phases
+        random_scenario(np.random.default_rng(0), 10.0, randomize=("fault",), phases=20)
+    assert not random_scenario(np.random.default_rng(0), 10.0, phases=20).faulted
     env = EVSRMEnv(randomize=("fault",), episode_s=5.0)
     kinds = set()
     for seed in range(12):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ev_srm_env.kernels import layout as L
+from ev_srm_env.kernels.plant import _advance
 from ev_srm_env.params import LossParams, PlantParams, eddy_conductance
 from ev_srm_env.plant import Plant
 from ev_srm_env.steady_state import check_control_tables, control_fingerprint, load_control_tables
@@ -46,18 +47,26 @@ def test_energy_closes_with_device_drops_and_iron_loss(tables, losses, faults):
     assert t["e_loss"] + t["e_grade"] + d_mech == pytest.approx(t["e_em"], rel=1e-3)
 
 
-def test_losses_off_are_the_paper_model(tables):
-    """The default LossParams books nothing and changes nothing, to the bit; the shipped
-    control tables serve the paper's model, and a plant with losses (another fingerprint)
-    refuses them."""
+def test_the_extended_version_without_losses_or_faults_is_the_paper_model(tables):
+    """step_plant runs the paper's model in a compiled version of its own and the extensions in
+    another (kernels.plant._advance(..., extended)): given no loss and no fault, the extended
+    version computes the same trajectory to the bit (its sums to rounding) and books no device
+    or iron loss. The shipped
+    control tables serve the paper's model; a plant with losses (another fingerprint) refuses
+    them."""
     runs = []
-    for params in (PlantParams(), PlantParams(losses=LossParams(0.0, 0.0, 0.0))):
-        plant = Plant(params, tables)
-        res, trace = plant.step(-5 * DEG, 25 * DEG, 5.0, 2000, trace_every=10)
-        assert res.e_device == 0.0 and res.e_iron == 0.0
-        runs.append((res, trace, plant.state.copy()))
-    assert runs[0][0] == runs[1][0]
-    assert np.array_equal(runs[0][1], runs[1][1]) and np.array_equal(runs[0][2], runs[1][2])
+    for extended in (False, True):
+        plant = Plant(PlantParams(), tables)
+        plant.reset(v=0.2)
+        plant._set_commands(-5 * DEG, 25 * DEG, 5.0, 0.0, 0.0, 0.0)
+        trace = np.zeros((400, L.trace_width(plant.phases)))
+        _advance(plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
+                 plant.grid, 4000, plant.dt, plant.out, trace, 10, extended)
+        assert plant.out[L.Y_E_DEVICE] == 0.0 and plant.out[L.Y_E_IRON] == 0.0
+        runs.append((plant.out.copy(), trace, plant.state.copy()))
+    (y0, trace0, x0), (y1, trace1, x1) = runs
+    assert np.array_equal(x0, x1) and np.array_equal(trace0, trace1)  # the same trajectory
+    assert np.allclose(y0, y1, rtol=1e-12, atol=0.0)  # sums fused differently: to rounding
     paper, lossy = Plant(PlantParams(), tables), Plant(PlantParams(losses=DROPS), tables)
     shipped = load_control_tables()
     check_control_tables(paper, shipped)
@@ -101,6 +110,23 @@ def test_iron_loss_is_the_core_conductance_times_the_flux_rate_squared(tables):
     assert eddy_conductance(2.0, 1e-4, 100.0, 1e-4) == pytest.approx(2.0 * 1e-4 / 0.01 ** 2)
     with pytest.raises(ValueError, match="turns"):
         eddy_conductance(2.0, 1e-4, 0.0, 1e-4)
+
+
+@pytest.mark.slow
+def test_a_phase_decaying_through_its_core_loss_ends_at_zero_flux(tables):
+    """At standstill a phase is excited, then its current reference dropped: the diodes return
+    its energy until the terminal current would reverse, then the magnetising current closes
+    through the core loss alone (τ = L·G_fe) and the flux ends exactly at zero (the floor),
+    with the books closed: DC energy − copper − iron loss = −(the field energy it had)."""
+    plant = Plant(PlantParams(losses=LossParams(g_fe=0.004)), tables)
+    plant.reset(v=0.0, theta=5 * DEG)  # phase 0 inside its window, standing
+    plant.step(-5 * DEG, 25 * DEG, 4.0, 1000, hold_speed=True)
+    assert plant.psi[0] > 0.0
+    stored = plant.energy().magnetic
+    res, _ = plant.step(-5 * DEG, 25 * DEG, 0.0, 30_000, hold_speed=True)  # 60 ms
+    assert np.all(plant.psi == 0.0)
+    assert res.e_iron > 0.0 and res.e_dc < 0.0  # the diodes returned part of it to the link
+    assert res.e_dc - res.e_cu - res.e_iron == pytest.approx(-stored, rel=1e-6)
 
 
 @pytest.mark.parametrize(("losses", "match"), [

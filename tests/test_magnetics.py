@@ -5,7 +5,7 @@ import pytest
 
 from ev_srm_env import magnetics as M
 from ev_srm_env.kernels.magnetics import bilinear, grid_cell
-from ev_srm_env.params import PRESETS, get_preset
+from ev_srm_env.params import PRESETS, MotorParams, get_preset
 
 
 def _exact_current(theta, psi, motor):
@@ -89,6 +89,10 @@ def test_pole_arcs_set_the_flat_zones_and_the_tables_stay_coenergy_consistent(pa
     x = np.where(theta <= motor.theta_aligned, theta, motor.period - theta) / motor.theta_aligned
     f0, _ = M.shape_function(theta, motor.period, params.motor.pole_arcs)
     assert np.allclose(f0, 3 * x ** 2 - 2 * x ** 3, rtol=0, atol=1e-15)
+    # unset arcs are half of any machine's pitch: a 6/4 motor built by hand has no flat zone
+    six_four = MotorParams(phases=3.0, stator_poles=6.0, rotor_poles=4.0).check()
+    assert six_four.pole_arcs == (0.5 * six_four.period, 0.5 * six_four.period)
+    assert M.shape_function(np.radians(11.25), six_four.period, six_four.pole_arcs)[0] > 0.1
     tables = M.tables_from_motor(params._replace(motor=motor))
     # co-energy consistency in integral form, W'(θ) − W'(0) = ∫T dθ (the derivative form's
     # central difference straddles the ramp's corners, where f'' jumps)

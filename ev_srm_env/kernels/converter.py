@@ -66,7 +66,12 @@ def update_hysteresis(mode, i_ph, i_ref, half_band, in_window, chop_level):
 @njit(cache=True)
 def faulted_switching(fault, mode, s):
     """Mode and switching function s of a faulted phase, from the healthy controller's ``mode``
-    and ``s`` and the phase's ``fault`` code (``PHASE_*``; healthy returns them unchanged)."""
+    and ``s`` and the phase's ``fault`` code (``PHASE_*``; healthy returns them unchanged).
+
+    With soft chopping (s = 0, one switch off) this takes the freewheel to run through the
+    stuck switch (stuck on) or the healthy one (stuck off); if the controller chopped with the
+    failed device instead, the phase would see +V_dc or −V_dc there. Hard chopping (the
+    default) has no such choice."""
     if fault == PHASE_OPEN:
         return MODE_DEMAG, -1.0  # the diodes conduct while there is current; the flux clamps
     if fault == PHASE_STUCK_OFF and s > 0.0:

@@ -181,7 +181,7 @@ def extended_substep(p, fault, mode, s, psi, i_ph, alpha, beta, in_win, dt):
     i_core = g_fe * (psi_new - psi) / dt  # G_fe·dψ/dt, the core-loss current
     opened = g_fe > 0.0 and i_ph + i_core < 0.0
     if opened:
-        psi_new = psi - (alpha + beta * psi) * dt / g_fe
+        psi_new = psi - i_ph * dt / g_fe
         u_link = 0.0
         u = -i_ph / g_fe
     # a decay through the core loss alone ends at the floor
