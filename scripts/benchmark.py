@@ -22,9 +22,13 @@
   ``reset`` of the VecEnv over a short training run with the hyperparameters of
   ``agents/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
 
-Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). Writes
-``results/speed.md``. Usage:
-``python scripts/benchmark.py [--repeats 5] [--quick] [--against REV]``.
+Each timing is the best of ``--repeats`` runs (this machine is shared and noisy). The plant
+cases and the paper cycle are timed by CPU time (``time.thread_time``: what another process on
+the machine does not inflate) beside wall time, and their ratios are of CPU time; the rest by
+wall time. ``--only`` runs some of the parts (:data:`PARTS`), ``--write`` writes the report to
+``results/speed.md`` (otherwise it is only printed). Usage:
+``python scripts/benchmark.py [--only plant cycle …] [--repeats 5] [--quick] [--against REV]
+[--write]``.
 """
 
 from __future__ import annotations
@@ -55,28 +59,45 @@ COLD = ("import time; t = time.perf_counter(); from ev_srm_env.plant import Plan
         "p = Plant(); p.step(0.0175, 0.28, 6.0, 10); print(time.perf_counter() - t)")
 
 
-def kernel_ns(plant: Plant, n: int, repeats: int) -> dict[str, float]:
-    """Best ns per sub-step of each of CASES; the repeats go round all cases in turn, so that a
-    slow spell of this shared machine does not fall on one case's every repeat."""
-    best = dict.fromkeys(CASES, math.inf)
+PARTS = {"plant": "ns per sub-step of the plant cases (and --against's)",
+         "cycle": "the paper cycle under each baseline",
+         "start": "cold and warm start of a fresh process",
+         "env": "EVSRM-v0's steps per second and its Python overhead",
+         "sweep": "a look-up-table sweep",
+         "vec": "the batched env against DummyVecEnv",
+         "share": "SB3's training time spent in the env"}
+"""The benchmark's parts, in the report's order (``--only`` names some)."""
+
+
+def _best(best: tuple[float, float], t_wall: float, t_cpu: float) -> tuple[float, float]:
+    return min(best[0], t_wall), min(best[1], t_cpu)
+
+
+def kernel_ns(plant: Plant, n: int, repeats: int) -> dict[str, tuple[float, float]]:
+    """Best (wall, CPU) ns per sub-step of each of CASES; the repeats go round all cases in
+    turn, so that a slow spell of this shared machine does not fall on one case's every
+    repeat."""
+    best = dict.fromkeys(CASES, (math.inf, math.inf))
     for _ in range(repeats):
         for name, (on, off, i_ref) in CASES.items():
             plant.reset(v=0.3)
             plant.step(on * DEG, off * DEG, i_ref, 5000, hold_speed=True)  # settle
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             step_plant(plant.state, plant.cmd, plant.p, plant.tables.current,
                        plant.tables.torque, plant.grid, n, plant.dt, plant.out, plant._no_trace, 1)
-            best[name] = min(best[name], (time.perf_counter() - t0) / n * 1e9)
+            best[name] = _best(best[name], (time.perf_counter() - t0) / n * 1e9,
+                               (time.thread_time() - c0) / n * 1e9)
     return best
 
 
 def reference_ns(plant: Plant, on: float, off: float, i_ref: float, n: int) -> float:
+    """CPU ns per sub-step of the slow reference plant."""
     from reference_plant import ReferencePlant
 
     ref = ReferencePlant(plant.params, v=0.3, omega_m=plant.params.drivetrain.gear_ratio * 3.0)
-    t0 = time.perf_counter()
+    c0 = time.thread_time()
     ref.run(on * DEG, off * DEG, i_ref, n)
-    return (time.perf_counter() - t0) / n * 1e9
+    return (time.thread_time() - c0) / n * 1e9
 
 
 def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
@@ -120,40 +141,42 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
     return best[0], best[1], best[2]
 
 
-def paper_cycle_time(policy: str, repeats: int) -> tuple[float, float, float]:
-    """The paper cycle driven by a baseline through EVSRM-v0: simulated seconds, best wall time
-    (s) of its compiled control steps alone (plant, observation, reward), and of the episode."""
+def paper_cycle_time(policy: str, repeats: int) -> tuple[float, float, float, float, float]:
+    """The paper cycle driven by a baseline through EVSRM-v0: simulated seconds, and the best
+    wall and CPU times (s) of its compiled control steps alone (plant, observation, reward) and
+    of the episode."""
     import ev_srm_env.env as env_module
     from agents.evaluate import make_env, make_policy, run_episode
     from ev_srm_env.kernels.control import control_step
 
-    spent = [0.0]
+    spent = [0.0, 0.0]
 
     def timed(*args):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         out = control_step(*args)
         spent[0] += time.perf_counter() - t0
+        spent[1] += time.thread_time() - c0
         return out
 
     env = make_env(policy, "paper_cycle")
     pol = make_policy(policy, env)
-    best_kernel = best_episode = math.inf
+    kernel = episode = (math.inf, math.inf)
     env_module.control_step = timed  # type: ignore[assignment]  # the kernel, timed
     try:
         for _ in range(repeats):
-            spent[0] = 0.0
-            t0 = time.perf_counter()
+            spent[:] = [0.0, 0.0]
+            t0, c0 = time.perf_counter(), time.thread_time()
             record = run_episode(env, pol, seed=0)
-            best_episode = min(best_episode, time.perf_counter() - t0)
-            best_kernel = min(best_kernel, spent[0])
+            episode = _best(episode, time.perf_counter() - t0, time.thread_time() - c0)
+            kernel = _best(kernel, spent[0], spent[1])
     finally:
         env_module.control_step = control_step
-    return float(record["time"][-1]), best_kernel, best_episode
+    return float(record["time"][-1]), kernel[0], kernel[1], episode[0], episode[1]
 
 
-def against(rev: str, n: int, repeats: int) -> dict[str, float]:
+def against(rev: str, n: int, repeats: int) -> dict[str, tuple[float, float]]:
     """:func:`kernel_ns` at git revision ``rev``: its ``ev_srm_env`` checked out into a temporary
-    folder and timed in a subprocess by this script's :func:`kernel_ns`."""
+    folder and timed in a subprocess by this script's :func:`kernel_ns` ((wall, CPU) ns)."""
     import json
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -268,85 +291,121 @@ def start_time(cache: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def main() -> None:
+def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="+", choices=list(PARTS), metavar="PART",
+                    help="run only these parts: " + "; ".join(f"{k}: {v}"
+                                                              for k, v in PARTS.items()))
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats (best is kept)")
     ap.add_argument("--substeps", type=int, default=250_000, help="sub-steps per timing")
     ap.add_argument("--quick", action="store_true", help="shorter runs (a smoke check)")
     ap.add_argument("--against", metavar="REV", help="also time the plant of this git revision "
                     "(e.g. HEAD~1) in the same run: before against after")
-    args = ap.parse_args()
+    ap.add_argument("--write", action="store_true",
+                    help="write the report to results/speed.md (otherwise only print it)")
+    args = ap.parse_args(argv)
     if args.repeats < 1 or args.substeps < 1000:
         ap.error("--repeats must be ≥ 1 and --substeps ≥ 1000")
+    parts = [p for p in PARTS if args.only is None or p in args.only]
+    if args.against and "plant" not in parts:
+        ap.error("--against times the plant cases: include the part 'plant'")
 
     plant = Plant()
     plant.step(1 * DEG, 16 * DEG, 6.0, 10)  # compile or load from the cache
     dt = plant.dt
-    lines = ["| case | ns per sub-step | simulated s per wall s | 12 s cycle (s) "
+    lines: list[str] = []
+    if "plant" in parts:
+        lines += plant_part(plant, args)
+    if "cycle" in parts:
+        lines += ["", "The paper cycle driven by each baseline (its compiled control steps "
+                  "alone, and the whole episode with the env's and the policy's Python; CPU "
+                  "time, wall time in brackets):", "",
+                  "| policy | simulated (s) | control steps (s) | episode (s) |",
+                  "|---|---|---|---|"]
+        for policy in ("fixed", "lut"):
+            sim, k_wall, k_cpu, e_wall, e_cpu = paper_cycle_time(policy, args.repeats)
+            lines.append(f"| {policy} | {sim:.2f} | {k_cpu:.3f} ({k_wall:.3f}) | "
+                         f"{e_cpu:.3f} ({e_wall:.3f}) |")
+    if "start" in parts:
+        with tempfile.TemporaryDirectory() as cache:
+            cold = start_time(cache)
+            warm = min(start_time(cache) for _ in range(3))
+        lines += ["", f"Start in a fresh process (import, tables, first call): cold cache "
+                  f"{cold:.2f} s, warm cache {warm:.2f} s (ratio {cold / warm:.1f}×)."]
+    if "env" in parts:
+        t_env, t_kernel, t_python = env_rate(args.repeats)
+        lines += ["", f"EVSRM-v0 at the 5 ms control period: {1 / t_env:.0f} steps/s "
+                  f"({t_env * 1e6:.0f} µs per step; its compiled control step alone "
+                  f"{t_kernel * 1e6:.0f} µs; the env's Python alone {t_python * 1e6:.1f} µs, an "
+                  f"overhead of {100 * t_python / t_kernel:.1f} %)."]
+    if "sweep" in parts:
+        points, t_sweep = sweep_time(plant)
+        lines += ["", f"Look-up-table sweep: {points} steady-state points in {t_sweep:.1f} s "
+                  f"(12 speeds × 26 θ_on × 12 i_ref, one compiled batch)."]
+    if "vec" in parts:
+        lines += ["", "Batched env against N single envs in DummyVecEnv (env steps/s, random "
+                  "scenario, −2.5°/3 A):", "",
+                  "| N | DummyVecEnv | batched | ratio | batched, parallel | ratio |",
+                  "|---|---|---|---|---|---|"]
+        for n in (1, 8, 64, 256):
+            r = vec_rates(n, max(8, 1024 // n if args.quick else 4096 // n), args.repeats)
+            lines.append(f"| {n} | {r['dummy']:.0f} | {r['batched']:.0f} | "
+                         f"{r['batched'] / r['dummy']:.2f}× | {r['batched, parallel']:.0f} | "
+                         f"{r['batched, parallel'] / r['dummy']:.2f}× |")
+    if "share" in parts:
+        lines += ["", "Share of SB3's training wall time spent in the env (one torch thread, the "
+                  "hyperparameters of `agents/hyperparams/`: PPO on 8 envs, SAC on 1):", "",
+                  "| algorithm | env | steps | wall (s) | in the env |",
+                  "|---|---|---|---|---|"]
+        for algo, steps in (("ppo", 4096 if args.quick else 16384),
+                            ("sac", 1000 if args.quick else 3000)):
+            for kind in ("DummyVecEnv", "batched", "batched, parallel"):
+                wall, share = env_share(algo, kind != "DummyVecEnv", steps,
+                                        kind.endswith("parallel"))
+                lines.append(f"| {algo.upper()} | {kind} | {steps} | {wall:.1f} | "
+                             f"{100 * share:.0f} % |")
+    flags = "".join(f" {f}" for f in (["--quick"] if args.quick else [])
+                    + ([f"--only {' '.join(args.only)}"] if args.only else [])
+                    + ([f"--against {args.against}"] if args.against else []))
+    body = lines[1:] if lines and lines[0] == "" else lines
+    report = "\n".join([f"Benchmark, dt = {dt * 1e6:g} µs, best of {args.repeats}; "
+                        f"`python scripts/benchmark.py{flags}`.", ""] + body)
+    print(report)
+    if args.write:
+        out = ROOT / "results" / "speed.md"
+        out.parent.mkdir(exist_ok=True)
+        out.write_text(report + "\n", encoding="utf-8")
+        print(f"wrote {out}")
+
+
+def plant_part(plant: Plant, args) -> list[str]:
+    """The plant cases' table: CPU ns per sub-step (wall in brackets), this tree and the
+    revision ``--against`` in alternating rounds, the best of all rounds; ratios of CPU time."""
+    dt = plant.dt
+    lines = ["Plant cases with the speed held at 0.3 m/s, CPU time (wall time in brackets):", "",
+             "| case | ns per sub-step | simulated s per CPU s | 12 s cycle (CPU s) "
              "| reference ns per sub-step | compiled speed-up |", "|" + "---|" * 6]
-    # this tree and the revision --against in alternating rounds, the best of all rounds
-    after = dict.fromkeys(CASES, math.inf)
-    before = dict.fromkeys(CASES, math.inf) if args.against else {}
+    after = dict.fromkeys(CASES, (math.inf, math.inf))
+    before = dict.fromkeys(CASES, (math.inf, math.inf)) if args.against else {}
     for _ in range(args.repeats):
         now = kernel_ns(plant, args.substeps, 3)
-        after = {k: min(after[k], now[k]) for k in CASES}
+        after = {k: _best(after[k], *now[k]) for k in CASES}
         if args.against:
             then = against(args.against, args.substeps, 3)
-            before = {k: min(before[k], then[k]) for k in CASES}
+            before = {k: _best(before[k], *then[k]) for k in CASES}
     if before:
-        lines[0] += f" {args.against} ns per sub-step | speed-up over {args.against} |"
-        lines[1] += "---|---|"
+        lines[2] += f" {args.against} ns per sub-step | speed-up over {args.against} |"
+        lines[3] += "---|---|"
     for name, (on, off, i_ref) in CASES.items():
-        ns = after[name]
+        wall, cpu = after[name]
         ref = reference_ns(plant, on, off, i_ref, 2000)
-        lines.append(f"| {name} | {ns:.1f} | {dt / (ns * 1e-9):.1f} | {12.0 / dt * ns * 1e-9:.3f} "
-                     f"| {ref:.0f} | {ref / ns:.0f}× |"
-                     + (f" {before[name]:.1f} | {before[name] / ns:.2f}× |" if before else ""))
-    lines += ["", "The paper cycle driven by each baseline (its compiled control steps alone, and "
-              "the whole episode with the env's and the policy's Python):", "",
-              "| policy | simulated (s) | control steps (s) | episode (s) |", "|---|---|---|---|"]
-    for policy in ("fixed", "lut"):
-        sim, t_k, t_ep = paper_cycle_time(policy, args.repeats)
-        lines.append(f"| {policy} | {sim:.2f} | {t_k:.3f} | {t_ep:.3f} |")
-    with tempfile.TemporaryDirectory() as cache:
-        cold = start_time(cache)
-        warm = min(start_time(cache) for _ in range(3))
-    lines += ["", f"Start in a fresh process (import, tables, first call): cold cache {cold:.2f} s,"
-              f" warm cache {warm:.2f} s (ratio {cold / warm:.1f}×)."]
-    t_env, t_kernel, t_python = env_rate(args.repeats)
-    lines += ["", f"EVSRM-v0 at the 5 ms control period: {1 / t_env:.0f} steps/s "
-              f"({t_env * 1e6:.0f} µs per step; its compiled control step alone "
-              f"{t_kernel * 1e6:.0f} µs; the env's Python alone {t_python * 1e6:.1f} µs, an "
-              f"overhead of {100 * t_python / t_kernel:.1f} %)."]
-    points, t_sweep = sweep_time(plant)
-    lines += ["", f"Look-up-table sweep: {points} steady-state points in {t_sweep:.1f} s "
-              f"(12 speeds × 26 θ_on × 12 i_ref, one compiled batch)."]
-    lines += ["", "Batched env against N single envs in DummyVecEnv (env steps/s, random "
-              "scenario, −2.5°/3 A):", "",
-              "| N | DummyVecEnv | batched | ratio | batched, parallel | ratio |",
-              "|---|---|---|---|---|---|"]
-    for n in (1, 8, 64, 256):
-        r = vec_rates(n, max(8, 1024 // n if args.quick else 4096 // n), args.repeats)
-        lines.append(f"| {n} | {r['dummy']:.0f} | {r['batched']:.0f} | "
-                     f"{r['batched'] / r['dummy']:.2f}× | {r['batched, parallel']:.0f} | "
-                     f"{r['batched, parallel'] / r['dummy']:.2f}× |")
-    lines += ["", "Share of SB3's training wall time spent in the env (one torch thread, the "
-              "hyperparameters of `agents/hyperparams/`: PPO on 8 envs, SAC on 1):", "",
-              "| algorithm | env | steps | wall (s) | in the env |",
-              "|---|---|---|---|---|"]
-    for algo, steps in (("ppo", 4096 if args.quick else 16384),
-                        ("sac", 1000 if args.quick else 3000)):
-        for kind in ("DummyVecEnv", "batched", "batched, parallel"):
-            wall, share = env_share(algo, kind != "DummyVecEnv", steps, kind.endswith("parallel"))
-            lines.append(f"| {algo.upper()} | {kind} | {steps} | {wall:.1f} | "
-                         f"{100 * share:.0f} % |")
-    report = "\n".join([f"Benchmark, dt = {dt * 1e6:g} µs, plant cases with the speed held at "
-                        f"0.3 m/s, best of {args.repeats}; `python scripts/benchmark.py"
-                        f"{' --quick' if args.quick else ''}`.", ""] + lines)
-    print(report)
-    out = ROOT / "results" / "speed.md"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(report + "\n", encoding="utf-8")
+        row = (f"| {name} | {cpu:.1f} ({wall:.1f}) | {dt / (cpu * 1e-9):.1f} | "
+               f"{12.0 / dt * cpu * 1e-9:.3f} | {ref:.0f} | {ref / cpu:.0f}× |")
+        if before:
+            b_wall, b_cpu = before[name]
+            row += f" {b_cpu:.1f} ({b_wall:.1f}) | {b_cpu / cpu:.2f}× |"
+        lines.append(row)
+    return lines
 
 
 if __name__ == "__main__":
