@@ -9,12 +9,22 @@ writes the tables, and ``tests/test_paper.py`` asserts every claim.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from ev_srm_env.steady_state import ControlTables, envelope
+from ev_srm_env.params import PlantParams, paper_1hp_8_6
+from ev_srm_env.steady_state import (
+    DEFAULT_THETA_ON_DEG,
+    FIXED_ANGLES_DEG,
+    PROPOSED_THETA_OFF_DEG,
+    ControlTables,
+    SweepResult,
+    envelope,
+    sweep,
+)
 
 from .evaluate import episode_metrics, evaluate
 
@@ -86,6 +96,25 @@ def time_to(record: dict, start: float, cond) -> float:
     return float(record["time"][k + hit[0]] - start) if hit.size else math.inf
 
 
+ENVELOPE_RPM = tuple(float(s) for s in range(50, 2001, 50))
+"""Speeds (rpm) of the envelopes claim 5 measures: to 2000 rpm, 3.3 × eq 8's 600 rpm, so that
+the end of the sweep does not cut a constant-power range short (the control tables stop at
+850 rpm, enough for control, not for the range of a slow machine)."""
+
+
+@functools.lru_cache(maxsize=16)
+def power_envelopes(params: PlantParams) -> tuple[SweepResult, SweepResult]:
+    """Steady-state sweeps at the current limit over :data:`ENVELOPE_RPM` for the torque and
+    power envelopes of claim 5: the proposed controller's θ_on range at θ_off = 25°, and the
+    fixed angles 1°/16°."""
+    from ev_srm_env.plant import Plant
+
+    plant = Plant(params)
+    i_max = [params.converter.i_max]
+    return (sweep(plant, ENVELOPE_RPM, DEFAULT_THETA_ON_DEG, i_max, PROPOSED_THETA_OFF_DEG),
+            sweep(plant, ENVELOPE_RPM, FIXED_ANGLES_DEG[:1], i_max, FIXED_ANGLES_DEG[1]))
+
+
 def constant_power_ratio(res, fraction: float = 0.8) -> float:
     """The constant-power speed ratio of an envelope: the highest over the lowest speed at which
     the power is at least ``fraction`` of its peak (over the sweep's speeds)."""
@@ -95,10 +124,12 @@ def constant_power_ratio(res, fraction: float = 0.8) -> float:
 
 
 def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
-                 cruise: float = CRUISE) -> list[Claim]:
+                 cruise: float = CRUISE, params: PlantParams | None = None) -> list[Claim]:
     """The paper's seven claims (sections 3.1 and 3.2) on the records of
     :func:`run_experiments` (those of its ``seed_index``-th seed, ``paper_braking`` at its
-    ``cruise`` speed, m/s) and on the steady-state ``tables``, each with its margin."""
+    ``cruise`` speed, m/s), on the steady-state ``tables`` and on the power envelopes of the
+    plant of ``params`` (default: the default preset; :func:`power_envelopes`), each with its
+    margin."""
     rec = {key: recs[seed_index] for key, (_, recs) in runs.items()}
     met = {key: episode_metrics(r) for key, r in rec.items()}
     fc, lc = rec["fixed", "paper_cycle"], rec["lut", "paper_cycle"]
@@ -138,8 +169,9 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     claims.append(_claim(4, "greater distance over the cycle", [_over(dist[0], dist[1])],
                         f"{dist[0]:.3f} vs {dist[1]:.3f} m"))
 
-    cpsr = (constant_power_ratio(tables.proposed), constant_power_ratio(tables.fixed))
-    peak_p = (envelope(tables.proposed)[1].max(), envelope(tables.fixed)[1].max())
+    proposed, fixed = power_envelopes(paper_1hp_8_6() if params is None else params)
+    cpsr = (constant_power_ratio(proposed), constant_power_ratio(fixed))
+    peak_p = (envelope(proposed)[1].max(), envelope(fixed)[1].max())
     claims.append(_claim(5, "an extended constant-power region on the torque/power–speed envelope",
                          [_over(cpsr[0], 2 * cpsr[1])],
                         f"speed range at ≥ 80 % of peak power ×{cpsr[0]:.2f} vs ×{cpsr[1]:.2f} "

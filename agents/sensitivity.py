@@ -125,4 +125,4 @@ def run_variant(name: str, value: float, seeds=(0,)) -> list[Claim]:
     params = param.apply(base, value).check()
     tables = tables_for(params, param.tables)
     runs = run_experiments(seeds=seeds, params=params, tables=tables)
-    return check_claims(runs, tables)
+    return check_claims(runs, tables, params=params)

@@ -52,3 +52,19 @@ def test_a_flat_unaligned_zone_lets_the_normal_angles_reach_top_speed():
     assert not claims[2].holds and claims[1].holds
     normal = float(re.search(r"([\d.]+) vs ([\d.]+) m/s", claims[2].evidence).group(2))
     assert normal > 0.6
+
+
+@pytest.mark.slow
+def test_claim_5_measures_the_constant_power_range_past_the_tables_speeds():
+    """The control tables stop at 850 rpm. A slow machine (an 8° flat zone either side of
+    unaligned, a 16 V bus) keeps its power far beyond: claim 5's own envelopes reach 2000 rpm,
+    and there the proposed controller's range is over 1.4× what the tables' speeds would show."""
+    from agents.paper import constant_power_ratio, power_envelopes
+    from ev_srm_env.params import paper_1hp_8_6
+
+    params = STUDY["u_dc"].apply(STUDY["arcs"].apply(paper_1hp_8_6(), 8.0), 16.0).check()
+    proposed, _ = power_envelopes(params)
+    assert proposed.speed_rpm.max() == 2000.0
+    keep = proposed.speed_rpm <= 850.0
+    cut = proposed._replace(speed_rpm=proposed.speed_rpm[keep], torque=proposed.torque[keep])
+    assert constant_power_ratio(proposed) > 1.4 * constant_power_ratio(cut)
