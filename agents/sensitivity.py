@@ -11,8 +11,9 @@ their values), rebuilds the control tables where the sweep depends on it (motor 
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -101,28 +102,58 @@ def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
     currents = tuple(np.arange(0.5, i_max + 1e-9, 0.5).tolist())
     if currents == DEFAULT_CURRENTS and params == paper_1hp_8_6():
         return load_control_tables()
-    # torque commands past the proposed sweep's peak: 1.3 × the static peak at the limit
-    # (4.1 against 3.3 N·m at the default's 6 A)
+    return _built_tables(params, currents)
+
+
+@functools.lru_cache(maxsize=8)
+def _built_tables(params: PlantParams, currents: tuple[float, ...]) -> ControlTables:
+    """Tables built for ``params`` (cached: a study's variants share them), with the torque
+    commands past the proposed sweep's peak: 1.3 × the static peak at the limit (4.1 against
+    3.3 N·m at the default's 6 A)."""
     theta = np.linspace(0.0, params.motor.period, 721)
-    top = 1.3 * float(np.max(static_torque(theta, i_max, params.motor)))
-    return build_control_tables(plant, i_ref=currents,
+    top = 1.3 * float(np.max(static_torque(theta, params.converter.i_max, params.motor)))
+    return build_control_tables(Plant(params), i_ref=currents,
                                 torque_cmd=tuple(0.1 * k for k in range(math.ceil(top * 10) + 1)))
 
 
-def run_variant(name: str, value: float, seeds=(0,)) -> list[Claim]:
-    """The seven claims with :data:`STUDY`'s parameter ``name`` at ``value`` (the rest the
-    default preset), on the first of ``seeds``."""
-    try:
-        param = STUDY[name]
-    except KeyError:
-        raise ValueError(f"unknown study parameter {name!r}; use one of {sorted(STUDY)}") from None
+def study_values(name: str, around: Mapping[str, float] | None = None) -> tuple[float, ...]:
+    """The values :data:`STUDY` moves ``name`` through around a candidate (``around``, as in
+    :func:`run_variant`): the bus voltage at 0.8–1.2 × the candidate's (±10 % among them), the
+    others at their listed values with the candidate's added."""
+    around = around or {}
+    if name == "u_dc":
+        center = around.get("u_dc", STUDY["u_dc"].default)
+        return tuple(round(center * f, 6) for f in (0.8, 0.9, 1.0, 1.1, 1.2))
+    values = set(STUDY[name].values)
+    if name in around:
+        values.add(around[name])
+    return tuple(sorted(values))
+
+
+def _check_value(name: str, value: float) -> None:
+    if name not in STUDY:
+        raise ValueError(f"unknown study parameter {name!r}; use one of {sorted(STUDY)}")
     if not math.isfinite(value) or value < 0:
         raise ValueError(f"{name} must be a finite value ≥ 0, got {value!r}")
-    base = paper_1hp_8_6()
-    if param.apply is None:
-        runs = run_experiments(seeds=seeds, cruise=value)
-        return check_claims(runs, load_control_tables(), cruise=value)
-    params = param.apply(base, value).check()
-    tables = tables_for(params, param.tables)
-    runs = run_experiments(seeds=seeds, params=params, tables=tables)
-    return check_claims(runs, tables, params=params)
+
+
+def run_variant(name: str, value: float, seeds=(0,),
+                around: Mapping[str, float] | None = None) -> list[Claim]:
+    """The seven claims with :data:`STUDY`'s parameter ``name`` at ``value``, the others at
+    ``around``'s values where it names them (a candidate calibration; ``{"arcs": 8.0, "u_dc":
+    15.0}``) and the default preset's elsewhere, on the first of ``seeds``."""
+    settings = dict(around or {})
+    settings[name] = value
+    for key, v in settings.items():
+        _check_value(key, v)
+    params = paper_1hp_8_6()
+    for key, v in settings.items():
+        apply = STUDY[key].apply
+        if apply is not None:
+            params = apply(params, v)
+    params = params.check()
+    cruise = settings.get("cruise", CRUISE)
+    rebuild = any(STUDY[k].tables and v != STUDY[k].default for k, v in settings.items())
+    tables = tables_for(params, rebuild)
+    runs = run_experiments(seeds=seeds, params=params, tables=tables, cruise=cruise)
+    return check_claims(runs, tables, cruise=cruise, params=params)

@@ -4,6 +4,7 @@ one at a time around the default preset (:mod:`agents.sensitivity`).
 
     python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, 3–5 min
     python scripts/sensitivity.py --only u_dc cruise
+    python scripts/sensitivity.py --around arcs=8 u_dc=15 --out /tmp/candidate   # a candidate
 
 A claim's margin (:attr:`agents.paper.Claim.margin`) is the smallest share by which its
 conditions beat their thresholds: > 0 holds. Where the motor or converter moves, the control
@@ -27,15 +28,27 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", nargs="+", choices=sorted(STUDY), default=list(STUDY),
                     help="the parameters to study (default: all)")
+    ap.add_argument("--around", nargs="+", default=[], metavar="NAME=VALUE",
+                    help="study around a candidate calibration: these parameters at these "
+                         "values instead of the default preset's (e.g. arcs=8 u_dc=15)")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     args = ap.parse_args(argv)
-    from agents.sensitivity import run_variant
+    around: dict[str, float] = {}
+    for item in args.around:
+        name, _, value = item.partition("=")
+        if name not in STUDY:
+            ap.error(f"--around: unknown parameter {name!r} in {item!r}; use {sorted(STUDY)}")
+        try:
+            around[name] = float(value)
+        except ValueError:
+            ap.error(f"--around: {item!r} needs a number after '='")
+    from agents.sensitivity import run_variant, study_values
 
     t0 = time.perf_counter()
     rows = []  # (parameter, value, [margins of claims 1–7])
     for name in args.only:
-        for value in STUDY[name].values:
-            claims = run_variant(name, value)
+        for value in study_values(name, around):
+            claims = run_variant(name, value, around=around)
             rows.append((name, value, [c.margin for c in claims]))
             print(f"{name} = {value:g}: " + " ".join(f"{c.number}:{c.margin:+.3f}"
                                                       for c in claims), flush=True)
@@ -45,10 +58,14 @@ def main(argv=None) -> int:
         w.writerow(["parameter", "value"] + [f"claim_{n}" for n in range(1, 8)])
         for name, value, margins in rows:
             w.writerow([name, value] + [f"{m:.6g}" for m in margins])
+    base = ("the default preset" if not around else "the default preset with "
+            + ", ".join(f"{k} = {v:g}" for k, v in around.items()))
+    command = " ".join(["python scripts/sensitivity.py"] + (["--around", *args.around]
+                                                            if args.around else [])
+                       + (["--only", *args.only] if args.only != list(STUDY) else []))
     lines = ["# The paper's claims against the calibration", "",
-             "Each claim's margin (%; > 0 holds) with one parameter moved from the default "
-             "preset (in bold), seed 0. `python scripts/sensitivity.py` "
-             f"({time.perf_counter() - t0:.0f} s).", ""]
+             f"Each claim's margin (%; > 0 holds) with one parameter moved from {base} (its "
+             f"value in bold), seed 0. `{command}` ({time.perf_counter() - t0:.0f} s).", ""]
     for name in args.only:
         p = STUDY[name]
         lines += [f"## {p.label}", "", "| value | " + " | ".join(f"claim {n}" for n in range(1, 8))
@@ -59,20 +76,22 @@ def main(argv=None) -> int:
                 continue
             ok = min(margins) > 0
             held.append((value, ok))
-            label = f"**{value:g}**" if value == p.default else f"{value:g}"
+            label = (f"**{value:g}**" if value == around.get(name, p.default)
+                     else f"{value:g}")
             lines.append(f"| {label} | " + " | ".join(f"{100 * m:+.1f}" for m in margins)
                          + f" | {'yes' if ok else '**no**'} |")
         holding = [v for v, ok in held if ok]
         lines += ["", "All seven hold at " + (", ".join(f"{v:g}" for v in holding)
                                               if holding else "none of these values") + ".", ""]
     (args.out / "sensitivity.md").write_text("\n".join(lines) + "\n")
-    figure(rows, args.only, args.out / "sensitivity.png")
+    figure(rows, args.only, args.out / "sensitivity.png", around)
     print(f"wrote {args.out}/sensitivity.{{csv,md,png}} in {time.perf_counter() - t0:.0f} s")
     return 0
 
 
-def figure(rows, names, path: Path) -> None:
-    """One panel per parameter: the seven margins against its value, the default marked."""
+def figure(rows, names, path: Path, around=None) -> None:
+    """One panel per parameter: the seven margins against its value, the default (or the
+    candidate's, ``around``) marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,7 +109,7 @@ def figure(rows, names, path: Path) -> None:
             ax.plot(x, [100 * max(min(m[k], 0.6), -0.3) for _, m in pts], marker="o", ms=3,
                     lw=1, label=f"claim {k + 1}")
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.axvline(p.default, color="0.6", lw=0.8, ls="--")
+        ax.axvline((around or {}).get(name, p.default), color="0.6", lw=0.8, ls="--")
         ax.set_ylim(-32.0, 62.0)
         ax.set_xlabel(p.axis, fontsize=8)
         ax.grid(alpha=0.3)

@@ -68,3 +68,29 @@ def test_claim_5_measures_the_constant_power_range_past_the_tables_speeds():
     keep = proposed.speed_rpm <= 850.0
     cut = proposed._replace(speed_rpm=proposed.speed_rpm[keep], torque=proposed.torque[keep])
     assert constant_power_ratio(proposed) > 1.4 * constant_power_ratio(cut)
+
+
+def test_a_candidate_calibration_moves_the_studied_values_with_it():
+    """``--around``: the bus voltage is studied at 0.8–1.2 × the candidate's (so ±10 % is
+    among them), the other parameters at their values with the candidate's added."""
+    from agents.sensitivity import study_values
+
+    assert study_values("u_dc") == STUDY["u_dc"].values
+    assert study_values("u_dc", {"u_dc": 15.0}) == (12.0, 13.5, 15.0, 16.5, 18.0)
+    assert study_values("cruise", {"cruise": 0.40}) == (0.30, 0.34, 0.38, 0.40, 0.42, 0.46, 0.50)
+    with pytest.raises(ValueError, match="unknown study parameter 'arc'"):
+        run_variant("cruise", 0.38, around={"arc": 8.0})
+
+
+@pytest.mark.parametrize(("around", "message"), [(["arc=8"], "unknown parameter 'arc'"),
+                                                 (["u_dc=fast"], "needs a number")])
+def test_the_script_refuses_a_bad_candidate_by_name(around, message, capsys):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import sensitivity
+
+    with pytest.raises(SystemExit) as err:
+        sensitivity.main(["--around", *around])
+    assert err.value.code == 2 and message in capsys.readouterr().err
