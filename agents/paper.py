@@ -74,11 +74,11 @@ def run_experiments(seeds=(0,), progress=None, params=None, tables: ControlTable
     ``progress``: as :func:`agents.evaluate.evaluate`'s (told of each of the 4 × ``len(seeds)``
     episodes). A variant of the plant: its ``params`` (:class:`~ev_srm_env.params.PlantParams`)
     with the control ``tables`` built for it, and ``paper_braking``'s ``cruise`` speed (m/s)."""
-    from ev_srm_env.reference import paper_braking
+    from ev_srm_env.reference import Scenario, paper_braking
 
     env_kwargs = {} if params is None else {"params": params}
-    scenarios = {"paper_cycle": "paper_cycle",
-                 "paper_braking": "paper_braking" if cruise == CRUISE else paper_braking(cruise)}
+    scenarios: dict[str, str | Scenario] = {"paper_cycle": "paper_cycle",
+                                            "paper_braking": paper_braking(cruise)}
     return {(pol, sc): evaluate(pol, scenarios[sc], seeds=seeds, env_kwargs=env_kwargs,
                                 progress=progress, tables=tables)
             for sc in SCENARIOS for pol in POLICIES}

@@ -95,9 +95,8 @@ def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
     moved (held-speed sweeps see neither the vehicle, the coupling nor the rotor friction: the
     shipped tables with ``params``' fingerprint), else rebuilt, with the current grid up to the
     limit and the torque commands past the proposed sweep's peak."""
-    plant = Plant(params)
     if not rebuild:
-        return load_control_tables()._replace(fingerprint=control_fingerprint(plant))
+        return load_control_tables()._replace(fingerprint=control_fingerprint(Plant(params)))
     i_max = params.converter.i_max
     currents = tuple(np.arange(0.5, i_max + 1e-9, 0.5).tolist())
     if currents == DEFAULT_CURRENTS and params == paper_1hp_8_6():

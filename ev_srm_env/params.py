@@ -303,11 +303,6 @@ class LossParams(NamedTuple):
     g_fe: float = 0.0
     """Core-loss conductance G_fe per phase (S); 0 (no iron loss) in the paper's model."""
 
-    @property
-    def enabled(self) -> bool:
-        """Whether any loss is switched on."""
-        return any(x != 0.0 for x in self)
-
     def check(self) -> LossParams:
         _check_finite(self)
         n = "LossParams."

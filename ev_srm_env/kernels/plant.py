@@ -137,6 +137,12 @@ def window_position(theta, shift, win_start, period):
     return th, d
 
 
+@njit(cache=True)
+def has_losses(p):
+    """Whether the packed parameters ``p`` switch on a device drop or the iron loss."""
+    return p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0 or p[P_G_FE] > 0.0
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def flux_step_end(psi, psi_new, i_ph, alpha, beta, dt, stop):
     """The sub-step's length h (s), the flux at its end (Wb), the mean magnetising current over
@@ -169,8 +175,7 @@ def extended_substep(p, fault, mode, s, psi, i_ph, alpha, beta, in_win, dt):
     dψ/dt = −i/G_fe, down to :data:`PSI_FLOOR`. Per sub-step the books close exactly:
     DC energy − device − copper − iron loss = ∫i dψ = Δψ·ī (ī the mean magnetising current).
     """
-    if fault != 0:
-        mode, s = faulted_switching(fault, mode, s)
+    mode, s = faulted_switching(fault, mode, s)
     r_s = p[P_R_S]
     g_fe = p[P_G_FE]
     u_link = s * p[P_U_DC]
@@ -215,8 +220,7 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     its own; with device drops, iron loss or a phase fault, a second version takes the phases
     that have them through :func:`extended_substep` (so that the paper's keeps its speed).
     """
-    if (c[C_FAULTS] != 0.0 or p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0
-            or p[P_G_FE] > 0.0):
+    if c[C_FAULTS] != 0.0 or has_losses(p):
         return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, True)
     return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, False)
 
@@ -247,7 +251,7 @@ def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, 
     v_wind = p[P_V_WIND]
     m_g = mass * p[P_G]
     m_every = int(p[P_MECH_EVERY])
-    losses = p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0 or p[P_G_FE] > 0.0
+    losses = has_losses(p)
     # constant factors, hoisted: no division or sine inside the loop
     axle = p[P_B_A] / (r_wheel * r_wheel)
     gear_over_r = gear / r_wheel
