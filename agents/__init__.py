@@ -7,8 +7,11 @@ from .baselines import (
     FixedAnglePolicy,
     LookupTablePolicy,
     PreviewLookupTablePolicy,
+    RippleCompensatedPolicy,
+    ShiftAdaptivePolicy,
     TwoDofPolicy,
 )
 
 __all__ = ["FeedforwardPPolicy", "FixedAnglePolicy", "LookupTablePolicy",
-           "PreviewLookupTablePolicy", "TwoDofPolicy"]
+           "PreviewLookupTablePolicy", "RippleCompensatedPolicy", "ShiftAdaptivePolicy",
+           "TwoDofPolicy"]

@@ -205,7 +205,7 @@ class _SpeedPIPolicy:
             v_ref = (1 - self.preview) * v_ref + self.preview * obs[:, self._ip] * self.env.v_scale
         omega = obs[:, self._iw] * self.env.omega_scale
         error = (v_ref - v) * self.speed_ratio
-        bottom, top = self.torque_limits(omega)
+        bottom, top = self.loop_limits(omega)
         ff = self.feedforward(obs)
         raw = self.kp * error + integral + ff
         # driven backwards against a forward reference: no current, integrator held
@@ -216,6 +216,12 @@ class _SpeedPIPolicy:
         torque = np.where(rollback, 0.0, np.clip(self.kp * error + integral + ff, bottom, top))
         self._integral = integral
         return torque, omega, integral.copy()
+
+    def loop_limits(self, omega_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The limits (N·m) of the speed loop's torque and of its anti-windup at motor speeds
+        ω_m (rad/s): :meth:`torque_limits` here; a subclass that serves the command otherwise
+        limits it otherwise (:class:`ShiftAdaptivePolicy`)."""
+        return self.torque_limits(omega_m)
 
     def feedforward(self, obs: np.ndarray) -> np.ndarray:
         """A torque feed-forward (N·m) per row of ``obs`` (n_envs, obs), added to the PI's
@@ -305,10 +311,13 @@ TUNED: dict[str, dict[str, float]] = {
     "lut_preview": {"omega_n": 15.0, "preview": 0.2},
     "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
     "lut_ffp": {"omega_n": 25.0, "horizon": 0.03},
-    "lut_2dof_rc": {"omega_n": 25.0}}
+    "lut_2dof_rc": {"omega_n": 25.0},
+    "lut_2dof_sa": {"tau": 0.005, "kappa": 0.3, "t_min": 0.2}}
 """The settings of the stronger classical baselines, chosen on the validation split by
 ``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``; ``lut_2dof_rc``'s with
-``--only lut_2dof_rc``, ``results/tuning_lut_2dof_rc/``: its feed-forward is ``lut_2dof``'s).
+``--only lut_2dof_rc``, ``results/tuning_lut_2dof_rc/``: its feed-forward is ``lut_2dof``'s;
+``lut_2dof_sa``'s with ``--only lut_2dof_sa``, ``results/tuning_lut_2dof_sa/``: its speed loop is
+``lut_2dof_rc``'s).
 ``horizon`` (s) is the feed-forward's: the reference's slope is taken over it
 (:func:`ff_preview`)."""
 
@@ -429,6 +438,100 @@ class RippleCompensatedPolicy(TwoDofPolicy):
         return torque - self.ripple.deviation(phase, omega_m, torque)
 
 
+class ShiftAdaptivePolicy(RippleCompensatedPolicy):
+    """The ripple-compensated 2-DOF controller that detects an angle shift and serves through the
+    other window while it lasts: sign-adaptive control of the torque gain.
+
+    A shift δ of the position sensor (the converter sees θ − δ, ``paper_braking`` and the
+    ``shift`` randomisation) moves every window the tables choose by δ. As δ grows towards half
+    the 60° period, the motoring window [θ_on, 25°) moves into the falling-inductance half and
+    its torque falls and then opposes the command, while the mirrored braking window [35°, 60° −
+    θ_on) moves into the rising half and motors (:func:`agents.bound.torque_envelope`: at δ =
+    20° and 300 rpm the motoring window gives at most 0.08 N·m, the braking one 2.87 N·m; at
+    δ = 30° −0.17 and 0.62 N·m). A controller that keeps commanding the motoring window then
+    brakes harder the harder it tries, and stops the vehicle (the rollback supervision only
+    keeps it from reversing).
+
+    The controller estimates the sign of the drive's torque gain k = T_e/T* from the torque the
+    last period delivered (``t_e`` of the observation) and the one it commanded there, by least
+    squares with exponential forgetting over ``tau`` (s):
+
+        g ← (1 − α)·g + α·T*·T_e,   q ← (1 − α)·q + α·T*²,   α = 1 − exp(−T_s/tau),
+
+    k̂ = g/q. When k̂ < −``kappa`` with q > ``t_min``² (a command large enough to judge), the
+    gain has changed sign: the controller turns to the other window (it serves −T*, so a positive
+    torque goes to the braking window and a negative one to the motoring window) and restarts
+    the estimate; the same test turns it back when the shift ends. While turned it does not
+    compensate the ripple (the map was fitted on the normal windows), and its speed loop's limits
+    and anti-windup are the tables' mirrored, [−top, −bottom], the torque wanted that the other
+    window can be asked for. Otherwise the speed loop and its feed-forward are the 2-DOF
+    controller's, acting on the torque wanted. Without a shift the estimate stays near 1 and the
+    controller is :class:`RippleCompensatedPolicy` exactly. It needs an env with ``braking=True``
+    (the other window). While the rollback supervision holds the command at zero the estimate
+    learns nothing (q decays); the next period with a command resumes it. Its settings were
+    chosen on the validation split (:data:`TUNED`)."""
+
+    def __init__(self, env, tables: ControlTables | None = None, ripple=None,
+                 tau: float | None = None, kappa: float | None = None,
+                 t_min: float | None = None, **setting):
+        tuned = TUNED["lut_2dof_sa"]
+        super().__init__(env, tables, ripple, **setting)
+        if not self.can_brake:
+            raise ValueError("ShiftAdaptivePolicy turns to the braking window: it needs an env "
+                             "made with braking=True")
+        self.tau = V.number("tau", tuned["tau"] if tau is None else tau, lo=0.0, lo_open=True,
+                            unit="s")
+        self.kappa = V.number("kappa", tuned["kappa"] if kappa is None else kappa, lo=0.0,
+                              lo_open=True, hi=1.0)
+        self.t_min = V.number("t_min", tuned["t_min"] if t_min is None else t_min, lo=0.0,
+                              lo_open=True, unit="N·m")
+        self.alpha = 1.0 - math.exp(-self.ts / self.tau)
+        self._restart(1)
+
+    def _restart(self, n: int, rows=None) -> None:
+        """Clear the estimate and the turn of ``rows`` (all if None) of ``n`` envs."""
+        if rows is None or getattr(self, "turned", np.zeros(0)).size != n:
+            self.turned = np.zeros(n, dtype=bool)
+            self._g, self._q, self._last = np.zeros(n), np.zeros(n), np.zeros(n)
+            return
+        self.turned[rows] = False
+        self._g[rows] = self._q[rows] = self._last[rows] = 0.0
+
+    def reset(self) -> None:
+        """Clear the integrator, the estimate and the turn (call at every episode start)."""
+        super().reset()
+        self._restart(1)
+
+    def loop_limits(self, omega_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tables' limits, mirrored for the envs whose window is turned."""
+        bottom, top = self.torque_limits(omega_m)
+        turned = self.turned if self.turned.size == bottom.size else np.zeros(bottom.size, bool)
+        return np.where(turned, -top, bottom), np.where(turned, -bottom, top)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """As :meth:`RippleCompensatedPolicy.predict`, the window turned while a shift lasts."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        n = obs.shape[0]
+        if self.turned.size != n:
+            self._restart(n)
+        if episode_start is not None:
+            self._restart(n, np.asarray(episode_start, dtype=bool).reshape(-1))
+        t_e = obs[:, self._it] * self.env.t_scale  # the torque the last period delivered (N·m)
+        a = self.alpha
+        self._g = (1.0 - a) * self._g + a * self._last * t_e
+        self._q = (1.0 - a) * self._q + a * self._last ** 2
+        turn = (self._q > self.t_min ** 2) & (self._g < -self.kappa * self._q)
+        self.turned = self.turned ^ turn
+        self._g[turn] = self._q[turn] = 0.0
+        torque, omega, integral = self.speed_loop(obs, state, episode_start)
+        torque = np.where(self.turned, torque, self.shape_torque(obs, torque, omega))
+        bottom, top = self.torque_limits(omega)
+        served = np.clip(np.where(self.turned, -torque, torque), bottom, top)
+        self._last = np.where(self.turned, -served, served)  # the torque wanted of the period
+        actions = self.torque_action(served, omega)
+        return (actions[0] if np.ndim(observation) == 1 else actions), integral
+
+
 def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
     """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
     bandwidth ``omega_n`` (rad/s): 2·ω_n·J_eq·GR/r, with J_eq = J_m + k_m·m·(r/GR)² the inertia
@@ -498,11 +601,13 @@ class Baseline(Protocol):
 BASELINES: dict[str, Baseline] = {
     "fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
     "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
-    "lut_ffp": FeedforwardPPolicy, "lut_2dof_rc": RippleCompensatedPolicy}
+    "lut_ffp": FeedforwardPPolicy, "lut_2dof_rc": RippleCompensatedPolicy,
+    "lut_2dof_sa": ShiftAdaptivePolicy}
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
 the stronger classical baselines built on the latter (preview; feed-forward + PI;
 feed-forward + P in the env's torque interface; the 2-DOF one with the torque ripple
-compensated from the rotor angle)."""
+compensated from the rotor angle; that one with an angle shift detected and served through the
+other window)."""
 
 
 def make_baseline(name: str, env=None, **setting):
@@ -516,7 +621,7 @@ def make_baseline(name: str, env=None, **setting):
     if name == "lut_ffp":
         return FeedforwardPPolicy(None, **setting)
     needs: dict[str, Any] = {}
-    if name in ("lut_2dof", "lut_2dof_rc"):  # the feed-forward's horizon: the first preview
+    if name in ("lut_2dof", "lut_2dof_rc", "lut_2dof_sa"):  # the feed-forward's horizon
         horizon = setting.get("horizon", TUNED["lut_2dof"]["horizon"])
         if env is not None and not _has_preview(env, horizon):
             env = None
@@ -528,8 +633,10 @@ def make_baseline(name: str, env=None, **setting):
     return BASELINES[name](env, **setting)
 
 
-CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp", "lut_2dof_rc")
+CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp", "lut_2dof_rc", "lut_2dof_sa")
 """The classical controllers an agent is compared with (the best per scenario, by speed RMSE).
-The paper's fixed-angle controller is far behind on the cycles, but it never faulted under the
-random profiles' angle shifts (why is not yet analysed), and it is the best there on the test
-block."""
+The paper's fixed-angle controller is far behind on the cycles but was the best of the others
+on the random test profiles: under an angle shift its short window [1°, 16°) brakes far less
+than θ_off = 25°'s (at 20°, 300 rpm and 4 A: −0.17 against −1.77 N·m for [−5°, 25°)), so the
+vehicle slows less, and it never faulted there. The shift-adaptive controller turns to the
+window that motors instead."""

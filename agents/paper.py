@@ -115,12 +115,30 @@ def power_envelopes(params: PlantParams) -> tuple[SweepResult, SweepResult]:
             sweep(plant, ENVELOPE_RPM, FIXED_ANGLES_DEG[:1], i_max, FIXED_ANGLES_DEG[1]))
 
 
-def constant_power_ratio(res, fraction: float = 0.8) -> float:
+def constant_power_ratio(res, fraction: float = 0.8, interpolate: bool = False) -> float:
     """The constant-power speed ratio of an envelope: the highest over the lowest speed at which
-    the power is at least ``fraction`` of its peak (over the sweep's speeds)."""
+    the power is at least ``fraction`` of its peak, over the sweep's speeds (claim 5's measure).
+    With ``interpolate`` the two speeds are instead where the power crosses that level, linear
+    between the sweep's speeds: the last rise through it before the peak and the first fall
+    through it after (the sweep's ends where it does not cross), so that the ratio does not jump
+    with the grid."""
     _, power = envelope(res)
-    speeds = res.speed_rpm[power >= fraction * power.max()]
-    return float(speeds.max() / speeds.min())
+    level = fraction * power.max()
+    if not interpolate:
+        speeds = res.speed_rpm[power >= level]
+        return float(speeds.max() / speeds.min())
+    s, peak = res.speed_rpm, int(np.argmax(power))
+    below = np.nonzero(power[:peak] < level)[0]
+    low = s[0]
+    if below.size:
+        j = below[-1]
+        low = s[j] + (level - power[j]) / (power[j + 1] - power[j]) * (s[j + 1] - s[j])
+    after = np.nonzero(power[peak:] < level)[0]
+    high = s[-1]
+    if after.size:
+        j = peak + after[0]
+        high = s[j - 1] + (power[j - 1] - level) / (power[j - 1] - power[j]) * (s[j] - s[j - 1])
+    return float(high / low)
 
 
 def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,

@@ -1,18 +1,25 @@
 """Where the classical controllers' error on the cycles comes from: an iterative-learning oracle
-(:mod:`agents.headroom`) on the validation cycles.
+(:mod:`agents.headroom`) on the validation cycles; and with ``--bound`` the least RMSE any
+controller could reach with the env's actions (:mod:`agents.bound`) on the validation and test
+splits.
 
     python scripts/headroom.py                       # results/headroom.md
     python scripts/headroom.py --iterations 8 --scenarios ece15
+    python scripts/headroom.py --bound               # results/bound.md (about 6 minutes)
 
 For each scenario: the tuned 2-DOF controller's speed RMSE and copper loss (seed 0), the best of
 ``--iterations`` learning runs (its RMSE and copper as ratios of the controller's), and the
 sequence learned for seed 0 replayed on seeds 1 and 2 (other initial rotor angles) beside the
-controller alone there. Validation scenarios only: nothing here looks at the test split.
+controller alone there. The oracle runs on validation scenarios only. The bound chooses
+nothing: it reads the test split's best classical controller and the agent from
+``results/benchmark.csv`` (``python scripts/compare_agent.py``) to put them beside it.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import math
 import sys
 import time
 from pathlib import Path
@@ -28,15 +35,21 @@ def main(argv=None) -> int:
     ap.add_argument("--iterations", type=int, default=15, help="learning runs per scenario")
     ap.add_argument("--gain", type=float, default=0.3, help="learning gain g in (0, 1]")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    ap.add_argument("--bound", action="store_true",
+                    help="the envelope bound on the validation and test splits instead")
+    ap.add_argument("--margin", type=float, default=0.25,
+                    help="with --bound: the second column's envelope widened by this share")
     args = ap.parse_args(argv)
+    if args.bound:
+        if not (math.isfinite(args.margin) and args.margin >= 0):
+            ap.error(f"--margin must be a share ≥ 0, got {args.margin}")
+        return write_bound(args.out, args.margin)
     unknown = [s for s in args.scenarios if s not in VALIDATION.scenarios]
     if unknown:
         ap.error(f"--scenarios takes validation scenarios {list(VALIDATION.scenarios)}, got "
                  f"{unknown}")
     if args.iterations < 1 or not 0.0 < args.gain <= 1.0:
         ap.error("--iterations must be ≥ 1 and --gain in (0, 1]")
-    import math
-
     from agents.evaluate import make_env
     from agents.headroom import learn_sequence, replay
     from ev_srm_env.kernels.layout import X_THETA
@@ -88,6 +101,71 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "headroom.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out / 'headroom.md'}")
+    return 0
+
+
+def write_bound(out: Path, margin: float) -> int:
+    """``results/bound.md``: the envelope bound per scenario of the validation and test splits
+    (mean over the split's seeds), beside the test split's best classical controller and agent
+    of ``results/benchmark.csv`` when it is there."""
+    import numpy as np
+
+    from agents.bound import torque_envelope, tracking_bound, widen
+    from agents.evaluate import make_env
+    from ev_srm_env.splits import TEST
+
+    start = time.perf_counter()
+    envelope = torque_envelope()
+    print(f"torque envelope: {time.perf_counter() - start:.0f} s", flush=True)
+    wide = widen(envelope, margin)
+    measured = {}
+    bench = Path("results/benchmark.csv")
+    if bench.exists():
+        with bench.open(encoding="utf-8") as fh:
+            measured = {row["scenario"]: row for row in csv.DictReader(fh)}
+    rows = []
+    for split in (VALIDATION, TEST):
+        for scenario, seeds, kwargs in split.jobs():
+            env = make_env(None, scenario, **kwargs)
+            # a cycle's bound does not depend on the seed (the initial rotor angle): one episode
+            seeds = seeds if scenario == "random" else seeds[:1]
+            try:
+                tight = [tracking_bound(env, envelope, seed=s)["rmse"] for s in seeds]
+                loose = [tracking_bound(env, wide, seed=s)["rmse"] for s in seeds]
+            finally:
+                env.close()
+            rows.append((split.name, scenario, float(np.mean(tight)), float(np.mean(loose)),
+                         measured.get(scenario) if split is TEST else None))
+            print(f"{split.name} {scenario}: {rows[-1][2] * 1e3:.3f} mm/s "
+                  f"({rows[-1][3] * 1e3:.3f} widened)", flush=True)
+    seconds = time.perf_counter() - start
+    lines = [
+        "# The least speed RMSE the drive allows: an envelope bound",
+        "",
+        f"`python scripts/headroom.py --bound --margin {margin:g}` ({seconds:.0f} s), "
+        "`agents.bound`: the best trajectory of the rigid drivetrain driven by any torque "
+        "within the steady-state envelope of the env's actions at the episode's speed and angle "
+        "shift, found by dynamic programming knowing the whole episode (mean over the split's "
+        "random profiles; a cycle's bound does not depend on the seed). Speed RMSE in mm/s. "
+        f"'widened': every envelope torque {margin:.0%} larger in magnitude, for the "
+        "envelope's error. The best classical controller and the agent are the test split's "
+        "of `results/benchmark.csv` (`python scripts/compare_agent.py`).",
+        "",
+        "| split | scenario | bound | bound, widened | best classical | its RMSE | widened bound "
+        "/ its RMSE | the goal's 0.75 × | agent RMSE |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, scenario, bound, widened, row in rows:
+        if row:
+            best = float(row["classical_rmse"])
+            tail = (f"{row['best_classical']} | {best * 1e3:.3f} | {widened / best:.3f} | "
+                    f"{0.75 * best * 1e3:.3f} | {float(row['agent_rmse']) * 1e3:.3f}")
+        else:
+            tail = "– | – | – | – | –"
+        lines.append(f"| {name} | {scenario} | {bound * 1e3:.3f} | {widened * 1e3:.3f} | {tail} |")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bound.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"wrote {out / 'bound.md'}")
     return 0
 
 

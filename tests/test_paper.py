@@ -44,3 +44,19 @@ def test_no_episode_faults_and_the_vehicle_never_runs_away_backwards(runs):
     for (policy, scenario), (metrics, records) in runs.items():
         assert metrics["faults"] == 0, (policy, scenario)
         assert records[0]["v"].min() > -0.05, (policy, scenario)
+
+
+def test_claim_5s_margin_is_the_sweep_grids():
+    """Claim 5 compares constant-power ranges read off sweep speeds 50 rpm apart (×3.50 against
+    ×1.67, ×2.10 of twice). Interpolating the 80 %-of-peak crossings on the same sweeps gives
+    ×3.97 against ×2.13: 1.86, short of the claim's twice (docs/paper.md says so)."""
+    from agents.paper import constant_power_ratio, power_envelopes
+    from ev_srm_env.params import paper_1hp_8_6
+
+    proposed, fixed = power_envelopes(paper_1hp_8_6())
+    grid = constant_power_ratio(proposed) / constant_power_ratio(fixed)
+    exact = (constant_power_ratio(proposed, interpolate=True)
+             / constant_power_ratio(fixed, interpolate=True))
+    assert constant_power_ratio(proposed, interpolate=True) == pytest.approx(3.97, abs=0.01)
+    assert constant_power_ratio(fixed, interpolate=True) == pytest.approx(2.13, abs=0.01)
+    assert grid >= 2.0 > exact > 1.8

@@ -6,9 +6,10 @@ split (part of ``scripts/demo.sh``; ``ev-srm-compare`` is ``python scripts/compa
     python scripts/compare_agent.py --agent runs/EVSRM-v1__ppo__0/best/best_model.zip \
         --split validation --out results/candidate     # a candidate, on the validation split
 
-Runs the paper's two controllers (``fixed``, ``lut``), the four stronger classical ones
-(``lut_preview``, ``lut_2dof``, ``lut_ffp``, tuned on the validation split, and
-``lut_2dof_rc``, the 2-DOF one with the torque ripple compensated) and the agent
+Runs the paper's two controllers (``fixed``, ``lut``), the five stronger classical ones
+(``lut_preview``, ``lut_2dof``, ``lut_ffp``, tuned on the validation split, ``lut_2dof_rc``,
+the 2-DOF one with the torque ripple compensated, and ``lut_2dof_sa``, that one detecting an
+angle shift and serving through the other window) and the agent
 (``--agent``, the shipped one by default; repeat it to compare several) through one harness on
 every episode of the split (:mod:`ev_srm_env.splits`; the test split by default, which nothing
 was tuned on). Per scenario the reference is the classical controller with the least speed RMSE,
@@ -17,7 +18,8 @@ loss, and no fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent
 ``.csv`` (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto``
 also ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the
 classical controllers over their preview weight (``lut_preview``) and speed-loop bandwidth
-(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), the paper's LUT and the agents.
+(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), the paper's two controllers, ``lut_2dof_sa`` at its
+tuned setting and the agents.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ from ev_srm_env.splits import SPLITS
 LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT (paper)",
           "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)",
           "lut_ffp": "feed-forward + P, torque interface",
-          "lut_2dof_rc": "2-DOF with ripple compensation"}
+          "lut_2dof_rc": "2-DOF with ripple compensation",
+          "lut_2dof_sa": "2-DOF, ripple compensation, shift-adaptive"}
 GOAL_RMSE = 0.75
 """The goal: the agent's speed RMSE at most this fraction of the best classical controller's."""
 PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
@@ -126,7 +129,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")
-        marks = {"fixed": ("bv", 7), "lut": ("k^", 7)}
+        marks = {"fixed": ("bv", 7), "lut": ("k^", 7), "lut_2dof_sa": ("gP", 8)}
         for p in points:
             if p[2] == scenario and p[0] not in PARETO:
                 style, size = marks.get(p[0], ("r*", 10))
@@ -223,8 +226,8 @@ def main(argv=None) -> int:
     print(f"tuned classical settings: {json.dumps(TUNED)}")
     _traces(results, split, args.out)
     if args.pareto:
-        pareto(split, {name: results[name] for name in ("fixed", "lut", *labels)}, args.out,
-               args.quiet)
+        pareto(split, {name: results[name] for name in ("fixed", "lut", "lut_2dof_sa", *labels)},
+               args.out, args.quiet)
     met = sum(r["goal"] == "meets" for r in goal)
     print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")
     return 0

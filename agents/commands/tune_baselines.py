@@ -5,7 +5,8 @@
 
 Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
 ``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon), ``lut_ffp`` (ω_n,
-which sets its K_p, and the horizon) and ``lut_2dof_rc`` (ω_n; ``--only`` picks some) through
+which sets its K_p, and the horizon), ``lut_2dof_rc`` (ω_n) and ``lut_2dof_sa`` (its shift
+detector; ``--only`` picks some) through
 the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
 look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
 the validation scenarios; a setting that spends more copper than the LUT on average, or faults
@@ -38,11 +39,16 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
     "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
                     "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
     "lut_2dof_rc": {"omega_n": (25.0, 30.0, 40.0, 60.0)},
+    "lut_2dof_sa": {"tau": (0.005, 0.01, 0.02, 0.05), "kappa": (0.1, 0.3, 0.6),
+                    "t_min": (0.1, 0.2, 0.4)},
 }
 """The settings tried per controller (``horizon``: the feed-forward's, s; see
 :func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent.
 ``lut_2dof_rc`` keeps the 2-DOF controller's tuned feed-forward and tries its bandwidth only:
-the compensation leaves less error for the loop, so the best bandwidth may move."""
+the compensation leaves less error for the loop, so the best bandwidth may move.
+``lut_2dof_sa`` keeps ``lut_2dof_rc``'s speed loop and tries its shift detector: the estimate's
+forgetting time ``tau`` (s), the gain ``kappa`` below −1 × which it turns and the least command
+``t_min`` (N·m) it judges."""
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:
@@ -93,12 +99,12 @@ def main(argv=None) -> int:
     best = {name: choose(rows, name, ref_faults) for name in grids}
     with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["controller", "omega_n", "preview", "k_ff", "horizon", "rmse_ratio",
-                    "copper_ratio", "faults"])
-        w.writerow(["lut", 10.0, "", "", "", 1.0, 1.0, ref_faults])  # the reference itself
+        keys = list(dict.fromkeys(["omega_n", "preview", "k_ff", "horizon",
+                                   *(k for _, s, _, _, _ in rows for k in s)]))
+        w.writerow(["controller", *keys, "rmse_ratio", "copper_ratio", "faults"])
+        w.writerow(["lut", 10.0, *[""] * (len(keys) - 1), 1.0, 1.0, ref_faults])  # the reference
         for name, setting, rmse, cu, faults in rows:
-            w.writerow([name, setting["omega_n"], setting.get("preview", ""),
-                        setting.get("k_ff", ""), setting.get("horizon", ""), rmse, cu, faults])
+            w.writerow([name, *(setting.get(k, "") for k in keys), rmse, cu, faults])
             chosen = "**yes**" if setting == best[name] else ""
             text = ", ".join(f"{k} = {v:g}" for k, v in setting.items())
             lines.append(f"| {name} | {text} | {rmse:.3f} | {cu:.3f} | {faults} | {chosen} |")
