@@ -47,6 +47,11 @@ HISTORY_FIELDS = ("time", "v", "v_ref", "theta_on_deg", "theta_off_deg", "i_ref"
 REWARD_TERMS = ("i_rms", "ripple", "action_change", "error_sq", "action_sq", "error_log")
 OBS_LIMIT = 4.0  # every observation field is clipped to [−4, 4] (normalised units)
 BRAKE_ON_DEG = BRAKE_THETA_ON_DEG  # θ_on of a braking torque command in the torque mode
+SHIFT_ADAPTATION = {"tau": 0.005, "kappa": 0.3, "t_min": 0.2}
+"""The torque mode's shift adaptation (``torque_shift_adaptive``): the forgetting time ``tau``
+(s) of the torque-gain estimate, the gain ``kappa`` below −1 × which it turns and the least
+command ``t_min`` (N·m) it judges; the settings chosen on the validation split for the classical
+``lut_2dof_sa`` (``agents.baselines.TUNED``; a test checks they agree)."""
 
 
 MAX_REWARD_WEIGHT = 1e6
@@ -123,7 +128,12 @@ class EVSRMEnv(gym.Env):
     ±``torque_correction`` N·m if given (a finer action, of less authority). Like the classical
     controllers, the base commands nothing while the vehicle rolls backwards (v < −1 cm/s)
     against a forward reference and the last period's torque acted backwards (rollback
-    supervision, e.g. under a large angle shift).
+    supervision, e.g. under a large angle shift). With ``torque_shift_adaptive=True`` (and
+    ``braking=True``) the env detects an angle shift as the classical ``lut_2dof_sa`` does: it
+    estimates the sign of the torque gain from each period's delivered and commanded torque,
+    and while the gain is negative it serves the command through the other window (a forward
+    torque in the braking window), the base clipped to that window's reach, with the settings
+    :data:`SHIFT_ADAPTATION`.
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -236,7 +246,8 @@ class EVSRMEnv(gym.Env):
     params=None, tables=None, overspeed_factor=2.0, episode_s=20.0, randomize=(),
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
     control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
-    random_drive=0.0, torque_correction=None, render_mode=None)``.
+    random_drive=0.0, torque_correction=None, torque_shift_adaptive=False,
+    render_mode=None)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
@@ -289,7 +300,7 @@ class EVSRMEnv(gym.Env):
                  control_tables: ControlTables | None = None, obs_version: int = 0,
                  torque_feedforward: bool = False, torque_kp: float = 0.0,
                  random_drive: float = 0.0, torque_correction: float | None = None,
-                 render_mode: str | None = None):
+                 torque_shift_adaptive: bool = False, render_mode: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
@@ -360,6 +371,10 @@ class EVSRMEnv(gym.Env):
         if torque_correction is not None and not (self.torque_feedforward or self.torque_kp):
             raise ValueError("torque_correction is the range of a correction of a base: it needs "
                              "torque_feedforward=True or torque_kp > 0")
+        self.torque_shift_adaptive = V.flag("torque_shift_adaptive", torque_shift_adaptive)
+        if torque_shift_adaptive and not (action_mode == "torque" and braking):
+            raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
+                             "braking window: it needs action_mode='torque' and braking=True")
         if control_tables is not None and not isinstance(control_tables, ControlTables):
             raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
                                     f"{type(control_tables).__name__}")
@@ -466,6 +481,10 @@ class EVSRMEnv(gym.Env):
         k[L.K_FF_PREVIEW] = float(self.preview[0])
         k[L.K_TORQUE_FF] = 1.0 if self.torque_feedforward else 0.0
         k[L.K_TORQUE_KP] = self.torque_kp
+        if self.torque_shift_adaptive:
+            k[L.K_SA_ALPHA] = 1.0 - math.exp(-self.control_dt / SHIFT_ADAPTATION["tau"])
+            k[L.K_SA_KAPPA] = SHIFT_ADAPTATION["kappa"]
+            k[L.K_SA_T_MIN] = SHIFT_ADAPTATION["t_min"]
         return k
 
     def set_reward_weights(self, weights: dict[str, float]) -> None:
@@ -510,8 +529,9 @@ class EVSRMEnv(gym.Env):
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
         if self.action_mode == "torque":  # the control step's own serve, at the present step
+            # on a copy of the episode variables: a conversion does not advance the estimate
             serve_torque_action(self._k, self._servo, self._axes, float(a[0]), self.plant.state,
-                                self._y, self._schedule, self._row, phys)
+                                self._y, self._schedule, self._row, self._ep.copy(), phys)
         else:
             to_physical(self._k, a, phys)
         return PhysicalAction(*phys[:3].tolist())

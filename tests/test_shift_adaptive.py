@@ -88,3 +88,55 @@ def test_a_new_episode_clears_only_its_own_envs_turn():
     assert not np.allclose(actions[0], actions[1])  # the turned env serves the other window
     with pytest.raises(ValueError, match="braking=True"):
         ShiftAdaptivePolicy(make_env("lut_2dof_sa", "ece15", braking=False))
+
+
+FFP = {"braking": True, "action_mode": "torque", "torque_feedforward": True, "torque_kp": 113.3,
+       "preview_s": (0.01, 0.2, 0.3)}  # the shipped agent's base
+
+
+def _base_run(scenario, **extra):
+    """The torque mode's base alone (a zero action) on ``scenario``, seed 0: speeds and the
+    window's turn per step."""
+    import gymnasium as gym
+
+    from ev_srm_env.kernels import layout as L
+
+    env = gym.make("EVSRM-v1", scenario=scenario, **FFP, **extra)
+    env.reset(seed=0)
+    v, turned, done = [], [], False
+    while not done:
+        _, _, term, trunc, info = env.step(np.zeros(1, dtype=np.float32))
+        done = term or trunc
+        v.append(info["v"])
+        turned.append(bool(env.unwrapped._ep[L.E_SA_TURNED]))
+    return np.array(v), np.array(turned)
+
+
+@pytest.mark.slow
+def test_the_torque_modes_base_adapts_to_a_shift_as_the_classical_controller():
+    """``torque_shift_adaptive=True`` puts the same turn into the env's own base, so that a
+    plain SB3 agent starts from it: through the 20° shift the feed-forward + P base holds the
+    cruise where, without it, it stops; without a shift it changes nothing, to the bit."""
+    t = 0.005 * np.arange(1, 1601)
+    during = (t > 3.5) & (t < 6.0)
+    v_on, turned = _base_run(_shifted(20.0), torque_shift_adaptive=True)
+    v_off, _ = _base_run(_shifted(20.0))
+    assert np.min(v_off[during]) < 0.05
+    assert np.min(v_on[during]) > 0.33 and turned[(t > 3.3) & (t < 6.0)].all()
+    assert not turned[t > 6.5].any()
+    same_on, turned = _base_run(_shifted(0.0), torque_shift_adaptive=True)
+    same_off, _ = _base_run(_shifted(0.0))
+    assert not turned.any()
+    np.testing.assert_array_equal(same_on, same_off)
+
+
+def test_the_envs_shift_adaptation_is_the_tuned_classical_one_and_needs_braking():
+    import gymnasium as gym
+
+    from agents.baselines import TUNED
+    from ev_srm_env.env import SHIFT_ADAPTATION
+
+    assert SHIFT_ADAPTATION == TUNED["lut_2dof_sa"]
+    for bad in ({"action_mode": "torque"}, {"braking": True}):
+        with pytest.raises(ValueError, match="torque_shift_adaptive"):
+            gym.make("EVSRM-v1", torque_shift_adaptive=True, **bad)

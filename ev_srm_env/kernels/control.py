@@ -32,6 +32,10 @@ from .layout import (
     E_DISTANCE,
     E_ERR_INT,
     E_MAX_STEPS,
+    E_SA_G,
+    E_SA_LAST,
+    E_SA_Q,
+    E_SA_TURNED,
     E_STEP,
     E_V_FAULT,
     FAULT_BACKWARDS,
@@ -63,6 +67,9 @@ from .layout import (
     K_ON_HI,
     K_ON_LO,
     K_PERIOD_DEG,
+    K_SA_ALPHA,
+    K_SA_KAPPA,
+    K_SA_T_MIN,
     K_STROKE,
     K_T_CMD_MAX,
     K_T_SCALE,
@@ -250,13 +257,32 @@ def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
 
 
 @njit(cache=True)
-def serve_torque_action(k, servo, axes, a, x, y, sched, step, phys):
+def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     """Serve the torque mode's action ``a`` (normalised, within [−1, 1]) at state ``x``, last
-    outputs ``y`` and schedule row ``step`` (the step's start): the command a·``k[K_T_CMD_MAX]``
-    plus the base (the nominal :func:`feedforward_torque` with ``k[K_TORQUE_FF]``, and
-    ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop), the base clipped to the tables'
-    reach and 0 while the last period's torque drives the vehicle backwards against a forward
-    reference (rollback supervision). Writes ``phys`` as :func:`serve_torque`, θ_off included."""
+    outputs ``y``, schedule row ``step`` (the step's start) and episode variables ``ep``: the
+    command a·``k[K_T_CMD_MAX]`` plus the base (the nominal :func:`feedforward_torque` with
+    ``k[K_TORQUE_FF]``, and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop), the base
+    clipped to the tables' reach and 0 while the last period's torque drives the vehicle
+    backwards against a forward reference (rollback supervision). Writes ``phys`` as
+    :func:`serve_torque`, θ_off included.
+
+    With the shift adaptation on (``k[K_SA_ALPHA]`` > 0) the sign of the torque gain is
+    estimated from the last period's delivered torque and wanted torque (``ep[E_SA_*]``,
+    updated): g ← (1 − α)·g + α·T_last·T_e, q ← (1 − α)·q + α·T_last²; when g < −κ·q with
+    q > t_min², the window turns (or turns back) and the estimate restarts. While turned, the
+    base is clipped to the tables' reach mirrored, and −(base + correction) is served: a
+    forward torque through the braking window, as :class:`agents.baselines.ShiftAdaptivePolicy`
+    does."""
+    turned = False
+    if k[K_SA_ALPHA] > 0.0:
+        alpha = k[K_SA_ALPHA]
+        ep[E_SA_G] = (1.0 - alpha) * ep[E_SA_G] + alpha * ep[E_SA_LAST] * y[Y_T_MEAN]
+        ep[E_SA_Q] = (1.0 - alpha) * ep[E_SA_Q] + alpha * ep[E_SA_LAST] * ep[E_SA_LAST]
+        if ep[E_SA_Q] > k[K_SA_T_MIN] * k[K_SA_T_MIN] and ep[E_SA_G] < -k[K_SA_KAPPA] * ep[E_SA_Q]:
+            ep[E_SA_TURNED] = 0.0 if ep[E_SA_TURNED] > 0.0 else 1.0
+            ep[E_SA_G] = 0.0
+            ep[E_SA_Q] = 0.0
+        turned = ep[E_SA_TURNED] > 0.0
     base = 0.0
     if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
         base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
@@ -265,11 +291,18 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, phys):
     if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
             and y[Y_T_MEAN] < 0.0):
         base = 0.0  # driven backwards by the last period's torque: the base supervises
+    braking = k[K_BRAKING] > 0.0
+    bottom, top = servo_limits(servo, axes, x[X_OMEGA], braking)
+    if turned:  # what the other window can be asked for, as a torque wanted
+        bottom, top = -top, -bottom
     if base != 0.0:  # within reach, so that a full correction can always reverse it
-        bottom, top = servo_limits(servo, axes, x[X_OMEGA], k[K_BRAKING] > 0.0)
         base = min(max(base, bottom), top)
-    serve_torque(servo, axes, base + a * k[K_T_CMD_MAX], x[X_OMEGA], k[K_BRAKING] > 0.0,
-                 k[K_BRAKE_ON], phys)
+    wanted = base + a * k[K_T_CMD_MAX]
+    if k[K_SA_ALPHA] > 0.0:
+        wanted = min(max(wanted, bottom), top)
+        ep[E_SA_LAST] = wanted
+    serve_torque(servo, axes, -wanted if turned else wanted, x[X_OMEGA], braking, k[K_BRAKE_ON],
+                 phys)
     phys[A_THETA_OFF] = k[K_OFF]
 
 
@@ -333,7 +366,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     size = size / n_act
     step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     if k[K_TORQUE] > 0.0:
-        serve_torque_action(k, servo, axes, prev[0], x, y, sched, step, phys)
+        serve_torque_action(k, servo, axes, prev[0], x, y, sched, step, ep, phys)
     else:
         to_physical(k, prev, phys)
     theta_on, theta_off, i_ref = phys[A_THETA_ON], phys[A_THETA_OFF], phys[A_I_REF]

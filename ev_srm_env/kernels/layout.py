@@ -154,7 +154,10 @@ K_TORQUE_KP = 34  # the torque mode adds K_p·(v_ref − v) too (N·m per m/s)
 K_W_ACTION_SQ = 35  # reward weight of ‖a‖²/n_act (the action's size: a residual's cost)
 K_STROKE = 36     # stroke angle 2π/(N_r·q) (rad): the period of the rotor-angle observation
 K_W_ERROR_LOG = 37  # reward weight of ln(1 + |v_ref − v|/ERROR_LOG_SCALE)
-N_CONTROL = 38
+K_SA_ALPHA = 38   # the torque mode's shift adaptation: forgetting factor α (0: off)
+K_SA_KAPPA = 39   # it turns when the estimated torque gain is below −κ …
+K_SA_T_MIN = 40   # … on commands whose filtered square exceeds t_min² (t_min in N·m)
+N_CONTROL = 41
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
@@ -162,7 +165,11 @@ E_MAX_STEPS = 1   # steps of the scenario
 E_V_FAULT = 2     # over-speed threshold (m/s)
 E_DISTANCE = 3    # distance this episode (m)
 E_ERR_INT = 4     # leaky integral of the speed error v_ref − v (m): I ← decay·I + dt·e
-N_EPISODE = 5
+E_SA_G = 5        # shift adaptation: filtered product of the wanted and delivered torque (N·m²)
+E_SA_Q = 6        # filtered square of the wanted torque (N·m²)
+E_SA_LAST = 7     # the torque wanted of the last period (N·m)
+E_SA_TURNED = 8   # 1 while the base serves through the other window
+N_EPISODE = 9
 
 # Schedule columns (one row per control step): reference, three previews, disturbances
 S_V_REF = 0
