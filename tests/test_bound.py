@@ -86,7 +86,7 @@ def test_a_reference_the_drive_can_follow_gives_no_floor(envelope):
 
 
 @slow
-def test_the_bound_is_below_the_paper_controllers(envelope):
+def test_the_bound_is_below_the_fixed_angle_and_2dof_controllers(envelope):
     env = make_env(None, "paper_cycle")
     bound = tracking_bound(env, envelope, seed=0)["rmse"]
     for name in ("fixed", "lut_2dof"):
