@@ -340,6 +340,15 @@ class SimParams(NamedTuple):
     """Intervals of the uniform current grid of the torque and flux tables (-)."""
     current_span: float = 1.5
     """The flux grid reaches the aligned flux at ``current_span × i_max`` (-)."""
+    integrator: float = 0.0
+    """0: the fixed sub-step ``dt`` (the default and the reference); 1: event-driven
+    (:mod:`ev_srm_env.kernels.event`): steps up to ``dt_max`` that end at the switching
+    instants (window edges and hysteresis crossings located within the step, the end of
+    demagnetisation), a trapezoidal flux update. Either way a call of n sub-steps spans n·dt."""
+    dt_max: float = 50e-6
+    """The event-driven integrator's longest step (s), also its mechanical step (the mechanics
+    at the mean torque over it). Unused by the fixed step. Assumed; ``python
+    scripts/benchmark.py --only event`` measures its accuracy and speed."""
 
     def check(self) -> SimParams:
         _check_finite(self)
@@ -352,6 +361,10 @@ class SimParams(NamedTuple):
             _require(_is_integral(value) and 16 <= value <= 20000, n + field,
                      "an integer in [16, 20000]", value)
         _require(self.current_span >= 1.1, n + "current_span", "≥ 1.1", self.current_span)
+        _require(self.integrator in (0.0, 1.0), n + "integrator", "0 (fixed step) or 1 "
+                 "(event-driven)", self.integrator)
+        _require(self.dt <= self.dt_max <= 1e-3, n + "dt_max", f"in [dt = {self.dt}, 1e-3] s",
+                 self.dt_max)
         return self
 
 
@@ -376,12 +389,17 @@ class PlantParams(NamedTuple):
         # The mechanical step must resolve the shaft mode (semi-implicit Euler is stable for
         # ω_n·h < 2; ω_n·h ≤ 0.2 keeps its frequency and damping within a percent or so).
         f_n, zeta = self.shaft_mode()
-        h_mech = self.sim.dt * self.sim.mech_every
+        event = self.sim.integrator == 1.0
+        h_mech = self.sim.dt_max if event else self.sim.dt * self.sim.mech_every
+        name = "dt_max" if event else "mech_every·dt"
         if 2 * math.pi * f_n * h_mech > 0.2 or 2 * zeta * 2 * math.pi * f_n * h_mech > 0.2:
             raise ValueError(
-                f"SimParams.mech_every·dt = {h_mech:.3g} s is too coarse for the {f_n:.4g} Hz "
-                f"shaft mode (ζ = {zeta:.3g}): use mech_every·dt ≤ "
+                f"SimParams.{name} = {h_mech:.3g} s is too coarse for the {f_n:.4g} Hz "
+                f"shaft mode (ζ = {zeta:.3g}): use {name} ≤ "
                 f"{0.2 / (2 * math.pi * f_n * max(1.0, 2 * zeta)):.3g} s")
+        if event and self.losses.g_fe > 0.0:
+            raise ValueError("LossParams.g_fe > 0 (iron loss) needs SimParams.integrator = 0: "
+                             "the event-driven integrator has no core-loss branch")
         # One sub-step at full voltage on the smallest incremental inductance must move the
         # current by well under the band, or the hysteresis controller is not resolved.
         di_step = self.converter.u_dc * self.sim.dt / min(self.motor.l_sat, self.motor.l_q)

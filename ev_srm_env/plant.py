@@ -46,6 +46,8 @@ def pack_params(params: PlantParams) -> np.ndarray:
     p[L.P_V_WIND] = v.v_wind
     p[L.P_G] = v.g
     p[L.P_MECH_EVERY] = params.sim.mech_every
+    p[L.P_INTEGRATOR] = params.sim.integrator
+    p[L.P_DT_MAX] = params.sim.dt_max
     losses = params.losses
     p[L.P_V_ON] = 2.0 * losses.v_switch
     p[L.P_V_FREE] = losses.v_switch + losses.v_diode

@@ -197,7 +197,9 @@ class ControlTables(NamedTuple):
 def control_fingerprint(plant: Plant) -> np.ndarray:
     """The parameters a steady-state table depends on: the motor's, the converter's and the
     losses' fields, dt, and a checksum of the magnetic tables (the vehicle plays no part at
-    held speed)."""
+    held speed). The integrator is not part of it: tables built with the fixed step serve the
+    event-driven one, whose steady states agree with a 0.5 µs fixed step's within 1 % in torque
+    (``tests/test_event.py``), closer than the 2 µs step's."""
     p = plant.params
     return np.array([*p.motor, *p.converter, *p.losses, plant.dt,
                      float(np.sum(plant.tables.current)), float(np.sum(plant.tables.torque))],

@@ -18,6 +18,12 @@
 * the batched env (one compiled call for N vehicles, :class:`agents.vec_env.EVSRMVecEnv`)
   against N single envs in SB3's ``DummyVecEnv``, N = 1, 8, 64, 256 (serial, and with
   ``parallel=True`` over numba's threads);
+* the event-driven integrator (``SimParams.integrator = 1``) against today's 2 µs fixed step,
+  both measured against a 0.5 µs fixed step: the Table-1 (paper) cycle under each of the
+  paper's controllers through the env and an open-loop 2 s run from rest at −5°/25°/6 A; the
+  largest speed difference (% of 0.6 m/s), the distance's and the DC-link energy's (%), and
+  the CPU time of the compiled control steps (the open loop: of the plant calls), best of
+  ``--repeats``, the two integrators timed in alternating rounds;
 * the share of SB3 PPO's and SAC's wall time spent in the env (time inside ``step`` and
   ``reset`` of the VecEnv over a short training run with the hyperparameters of
   ``agents/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
@@ -65,7 +71,8 @@ PARTS = {"plant": "ns per sub-step of the plant cases (and --against's)",
          "env": "EVSRM-v0's steps per second and its Python overhead",
          "sweep": "a look-up-table sweep",
          "vec": "the batched env against DummyVecEnv",
-         "share": "SB3's training time spent in the env"}
+         "share": "SB3's training time spent in the env",
+         "event": "the event-driven integrator against the 2 µs fixed step: speed, accuracy"}
 """The benchmark's parts, in the report's order (``--only`` names some)."""
 
 
@@ -172,6 +179,92 @@ def paper_cycle_time(policy: str, repeats: int) -> tuple[float, float, float, fl
     finally:
         env_module.control_step = control_step
     return float(record["time"][-1]), kernel[0], kernel[1], episode[0], episode[1]
+
+
+EVENT_CASES = {"fine": dict(dt=0.5e-6), "fixed": {}, "event": dict(integrator=1.0)}
+"""The integrators the event part compares: the 0.5 µs fixed-step reference, the 2 µs fixed
+step (the default) and the event-driven integrator at its default longest step."""
+
+
+def _sim(**fields):
+    from ev_srm_env.params import paper_1hp_8_6
+
+    params = paper_1hp_8_6()
+    return params._replace(sim=params.sim._replace(**fields))
+
+
+def _cycle_run(policy: str, params) -> tuple[dict, float]:
+    """The paper cycle under ``policy`` (built on the default env, so that every integrator
+    sees the same controller and tables) on a plant of ``params``: the record and the CPU
+    time of its compiled control steps (s)."""
+    import ev_srm_env.env as env_module
+    from agents.evaluate import make_env, make_policy, run_episode
+    from ev_srm_env.kernels.control import control_step
+
+    spent = [0.0]
+
+    def timed(*args):
+        c0 = time.thread_time()
+        out = control_step(*args)
+        spent[0] += time.thread_time() - c0
+        return out
+
+    pol = make_policy(policy, make_env(policy, "paper_cycle"))
+    env = make_env(policy, "paper_cycle", params=params)
+    env_module.control_step = timed  # type: ignore[assignment]  # the kernel, timed
+    try:
+        record = run_episode(env, pol, seed=0)
+    finally:
+        env_module.control_step = control_step
+    return record, spent[0]
+
+
+def _open_run(params) -> tuple[dict, float]:
+    """2 s from rest at −5°/25°/6 A in 5 ms calls: the speeds, distance and DC-link energy as
+    a record, and the CPU time of the plant calls (s)."""
+    import numpy as np
+
+    plant = Plant(params)
+    plant.reset()
+    n = round(5e-3 / plant.dt)
+    v, e_dc, spent = [], [], 0.0
+    for _ in range(400):
+        c0 = time.thread_time()
+        res, _ = plant.step(-5 * DEG, 25 * DEG, 6.0, n)
+        spent += time.thread_time() - c0
+        v.append(plant.v)
+        e_dc.append(res.e_dc)
+    dist = np.full(len(v), plant.state[4])
+    return {"v": np.array(v), "e_dc": np.array(e_dc), "distance": dist}, spent
+
+
+def event_rows(repeats: int) -> list[str]:
+    """The event part's table rows: per case, each integrator's errors against the 0.5 µs
+    reference and CPU times, and the event-driven one's speed-up over the 2 µs fixed step."""
+    import numpy as np
+
+    rows = []
+    cases = {"paper cycle, fixed-angle": lambda p: _cycle_run("fixed", p),
+             "paper cycle, look-up table": lambda p: _cycle_run("lut", p),
+             "open loop −5°/25°/6 A, 2 s": _open_run}
+    for name, run in cases.items():
+        ref, _ = run(_sim(**EVENT_CASES["fine"]))
+        best = {"fixed": math.inf, "event": math.inf}
+        recs = {}
+        for _ in range(repeats):  # the two in alternating rounds
+            for kind in best:
+                recs[kind], cpu = run(_sim(**EVENT_CASES[kind]))
+                best[kind] = min(best[kind], cpu)
+        errs = {}
+        for kind, rec in recs.items():
+            errs[kind] = (100 * np.max(np.abs(rec["v"] - ref["v"])) / 0.6,
+                          100 * (rec["distance"][-1] / ref["distance"][-1] - 1),
+                          100 * (rec["e_dc"].sum() / ref["e_dc"].sum() - 1))
+        cells = " | ".join(f"{errs[k][0]:.3f} / {errs[k][1]:+.4f} / {errs[k][2]:+.4f}"
+                           for k in ("fixed", "event"))
+        rows.append(f"| {name} | {cells} | {best['fixed']:.4f} | {best['event']:.4f} | "
+                    f"{best['fixed'] / best['event']:.2f}× |")
+    return rows
 
 
 def against(rev: str, n: int, repeats: int) -> dict[str, tuple[float, float]]:
@@ -364,6 +457,18 @@ def main(argv=None) -> None:
                                         kind.endswith("parallel"))
                 lines.append(f"| {algo.upper()} | {kind} | {steps} | {wall:.1f} | "
                              f"{100 * share:.0f} % |")
+    if "event" in parts:
+        from ev_srm_env.params import SimParams
+
+        lines += ["", f"The event-driven integrator (`SimParams(integrator=1)`, longest step "
+                  f"{SimParams().dt_max * 1e6:g} µs) against the 2 µs fixed step, both against "
+                  f"a 0.5 µs fixed step: the largest speed difference (% of 0.6 m/s) / the "
+                  f"distance's / the DC-link energy's (%), and the CPU time of the compiled "
+                  f"control steps (s; the open loop: the plant calls). Goal: ≤ 0.1 / 0.05 / "
+                  f"0.05 and ≥ 5× on the paper cycle.", "",
+                  "| case | 2 µs fixed step: errors | event-driven: errors | 2 µs fixed (CPU s) "
+                  "| event-driven (CPU s) | speed-up |", "|---|---|---|---|---|---|"]
+        lines += event_rows(args.repeats)
     flags = "".join(f" {f}" for f in (["--quick"] if args.quick else [])
                     + ([f"--only {' '.join(args.only)}"] if args.only else [])
                     + ([f"--against {args.against}"] if args.against else []))

@@ -29,3 +29,13 @@ def tables(params):
     from ev_srm_env.magnetics import tables_from_motor
 
     return tables_from_motor(params)
+
+
+INTEGRATORS = {"fixed": 0.0, "event": 1.0}
+"""``SimParams.integrator`` values: the fixed sub-step and the event-driven integrator."""
+
+
+@pytest.fixture(scope="session", params=list(INTEGRATORS), ids=list(INTEGRATORS))
+def sim(request, params):
+    """The default preset with each integrator: the tests that take it hold for both."""
+    return params._replace(sim=params.sim._replace(integrator=INTEGRATORS[request.param]))

@@ -37,12 +37,12 @@ def _currents(plant, tr):
 
 @pytest.mark.parametrize("kind", ["open", "stuck_off"])
 def test_a_phase_that_cannot_be_switched_on_carries_no_current_and_the_others_go_on(
-        params, tables, kind):
+        sim, tables, kind):
     """An open phase, or one with a switch stuck off, never conducts from rest: its current and
     torque are zero, and the other three phases give 3/4 of the healthy torque at held speed
     (the phases are independent: no mutual coupling)."""
-    plant, healthy, tr_ok = _held(tables, params, 0)
-    _, res, tr = _held(tables, params, {1: kind})
+    plant, healthy, tr_ok = _held(tables, sim, 0)
+    _, res, tr = _held(tables, sim, {1: kind})
     i, i_ok = _currents(plant, tr), _currents(plant, tr_ok)
     assert np.all(i[:, 1] == 0.0)
     for k in (0, 2, 3):
@@ -51,14 +51,14 @@ def test_a_phase_that_cannot_be_switched_on_carries_no_current_and_the_others_go
     assert res.i_rms ** 2 == pytest.approx(0.75 * healthy.i_rms ** 2, rel=0.02)
 
 
-def test_a_stuck_on_switch_leaves_a_current_into_the_generating_region(params, tables):
+def test_a_stuck_on_switch_leaves_a_current_into_the_generating_region(sim, tables):
     """With a switch stuck closed the phase cannot be driven down by −V_dc, only freewheel: its
     current outlives θ_off past the aligned position (30°) and brakes there. The torque turns
     negative within the period (it never does healthy), and the torque per copper loss falls
     more than fivefold (the circulating current heats the winding)."""
-    plant, healthy, tr_ok = _held(tables, params, 0)
-    _, opened, _ = _held(tables, params, {2: "open"})
-    _, stuck, tr = _held(tables, params, {2: "stuck_on"})
+    plant, healthy, tr_ok = _held(tables, sim, 0)
+    _, opened, _ = _held(tables, sim, {2: "open"})
+    _, stuck, tr = _held(tables, sim, {2: "stuck_on"})
     m = plant.params.motor
     theta = np.mod(tr[:, L.TR_THETA] - 2 * m.stroke, m.period)  # phase 2's angle
     generating = (theta > 40 * DEG) & (theta < 58 * DEG)
@@ -69,13 +69,13 @@ def test_a_stuck_on_switch_leaves_a_current_into_the_generating_region(params, t
     assert stuck.t_e_mean / stuck.e_cu < 0.2 * healthy.t_e_mean / healthy.e_cu
 
 
-def test_a_fault_in_mid_conduction(params, tables):
+def test_a_fault_in_mid_conduction(sim, tables):
     """A fault struck while the phase carries current: open returns it through the diodes at
     −V_dc within a millisecond or two, stuck off freewheels it at 0 V (a decay with L/R of
     several ms), so the open phase's current dies first."""
     ends = {}
     for kind in ("open", "stuck_off"):
-        plant = Plant(params, tables)
+        plant = Plant(sim, tables)
         plant.reset(v=0.0, theta=5 * DEG)  # phase 0 in its window, standing
         plant.step(-5 * DEG, 25 * DEG, 4.0, 600, hold_speed=True)
         assert plant.psi[0] > 0.0

@@ -29,13 +29,17 @@ def _books(plant, steps, period=2500, **kw):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("losses", [DROPS, IRON, BOTH])
+@pytest.mark.parametrize(("losses", "integrator"), [(DROPS, 0.0), (IRON, 0.0), (BOTH, 0.0),
+                                                    (DROPS, 1.0)],
+                         ids=["drops", "iron", "both", "drops-event"])
 @pytest.mark.parametrize("faults", [0, {2: "stuck_on"}])
-def test_energy_closes_with_device_drops_and_iron_loss(tables, losses, faults):
+def test_energy_closes_with_device_drops_and_iron_loss(tables, losses, integrator, faults):
     """DC-link energy = copper + device + iron loss + electromagnetic work + Δ magnetic energy
     within 0.1 %, over 1 s from standstill that ends with the current off (so every phase
-    demagnetises through the diodes or, stuck on, by freewheeling)."""
-    plant = Plant(PlantParams(losses=losses), tables)
+    demagnetises through the diodes or, stuck on, by freewheeling). The event-driven integrator
+    has the device drops (not the iron loss: ``test_params`` checks it is refused)."""
+    params = PlantParams(losses=losses)
+    plant = Plant(params._replace(sim=params.sim._replace(integrator=integrator)), tables)
     t, before, after = _books(plant, 200, faults=faults, grade=0.02)
     assert t["e_dc"] > 50.0 and t["overflow"] == 0
     assert (t["e_device"] > 0.01 * t["e_dc"]) == (losses.v_switch > 0)

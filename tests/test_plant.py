@@ -12,8 +12,9 @@ DEG = math.pi / 180
 
 
 @pytest.fixture()
-def plant(params, tables):
-    return Plant(params, tables)
+def plant(sim, tables):
+    """A plant of the default preset with each integrator (conftest's ``sim``)."""
+    return Plant(sim, tables)
 
 
 def _run(plant, seconds, theta_on, theta_off, i_ref, period=2500, **kw):
@@ -128,7 +129,7 @@ def _chopping_intervals(trace, params, k, theta_on, theta_off, i_ref):
     q = int(m.phases)
     inside = _window_mask(trace, theta_on, theta_off, m.period, k, m.stroke)
     i_k = trace[:, L.TR_PHASE + k]
-    upper = i_k >= i_ref + 0.5 * conv.band
+    upper = i_k >= i_ref + 0.5 * conv.band - 1e-3  # the event-driven integrator stops at the edge
     chopping = np.zeros_like(inside)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(int), [0]])))
     for start, end in zip(edges[::2], edges[1::2], strict=True):
@@ -142,13 +143,17 @@ def _chopping_intervals(trace, params, k, theta_on, theta_off, i_ref):
 def test_current_stays_in_the_band_while_chopping(params, plant, speed):
     """Once the current reaches the band it stays below the band's upper edge; it leaves through
     the lower edge only with +V_dc applied: at 0.3 m/s the back-EMF of the rising inductance
-    exceeds the 24 V bus mid-stroke (the voltage limit of the calibration), at 0.05 m/s never."""
+    exceeds the 24 V bus mid-stroke (the voltage limit of the calibration), at 0.05 m/s never.
+    The fixed step overshoots the edges by up to one sub-step's change of current; the
+    event-driven integrator, which locates the crossings, by less than a milliamp."""
     conv = params.converter
     i_ref, on, off = 3.0, -5 * DEG, 25 * DEG
     plant.reset(v=speed)
     _, trace = plant.step(on, off, i_ref, 40000, trace_every=1)
     assert np.all(np.isfinite(trace))
     step = conv.u_dc * plant.dt / params.motor.l_sat  # largest current change in one sub-step
+    if plant.params.sim.integrator == 1.0:
+        step = 1e-3
     below = []
     for k in range(plant.phases):
         i_k, u_k = _chopping_intervals(trace, params, k, on, off, i_ref)

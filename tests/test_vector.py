@@ -6,6 +6,7 @@ import pytest
 
 import ev_srm_env  # noqa: F401
 from agents.vec_env import EVSRMVecEnv
+from ev_srm_env.params import PlantParams, SimParams
 from ev_srm_env.vector import EVSRMBatch, EVSRMVectorEnv
 
 KWARGS = dict(episode_s=1.0, randomize=("grade", "load", "mass", "wind"))
@@ -29,7 +30,11 @@ def _actions(n, steps, n_act=2):
                                     dict(KWARGS, braking=True, action_mode="torque",
                                          torque_kp=113.3, torque_shift_adaptive=True,
                                          episode_s=3.0, randomize=KWARGS["randomize"]
-                                         + ("shift",))])
+                                         + ("shift",)),
+                                    dict(KWARGS, params=PlantParams(sim=SimParams(
+                                        integrator=1.0)))],
+                         ids=["angles", "on_off_current", "torque", "torque-v2",
+                              "shift-adaptive", "event-driven"])
 def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
     n = 3
     batched = gym.make_vec("EVSRM-v0", num_envs=n, vectorization_mode="vector_entry_point",

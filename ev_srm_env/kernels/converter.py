@@ -34,7 +34,15 @@ Phase faults (:func:`faulted_switching`, codes ``PHASE_*`` of :mod:`.layout`), o
 
 from numba import njit
 
-from .layout import PHASE_OPEN, PHASE_STUCK_OFF, PHASE_STUCK_ON
+from .layout import (
+    P_G_FE,
+    P_V_DIODES,
+    P_V_FREE,
+    P_V_ON,
+    PHASE_OPEN,
+    PHASE_STUCK_OFF,
+    PHASE_STUCK_ON,
+)
 
 MODE_IDLE = 0
 MODE_ON = 1
@@ -91,3 +99,23 @@ def device_drop(s, v_on, v_free, v_diodes):
     if s < 0.0:
         return v_diodes
     return v_free
+
+
+@njit(cache=True)
+def window_position(theta, shift, win_start, period):
+    """Phase angle θ_k = θ − shift and its distance past the window start, both in
+    [0, period) (rad), from the rotor angle ``theta`` in [0, period), the phase's ``shift``
+    (k·stroke, < period) and ``win_start`` (θ_on + offset, in [0, period))."""
+    th = theta - shift
+    if th < 0.0:
+        th += period
+    d = th - win_start
+    if d < 0.0:
+        d += period
+    return th, d
+
+
+@njit(cache=True)
+def has_losses(p):
+    """Whether the packed parameters ``p`` switch on a device drop or the iron loss."""
+    return p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0 or p[P_G_FE] > 0.0

@@ -1,6 +1,10 @@
-"""Mechanical shaft (eq 9) and gear coupling with viscous drag (eqs 10–11)."""
+"""Mechanical shaft (eq 9) and gear coupling with viscous drag (eqs 10–11), and the mechanical
+step of the rotor, shaft and vehicle that both integrators take."""
 
 from numba import njit
+
+from . import FASTMATH
+from .vehicle import advance_velocity, road_load
 
 
 @njit(cache=True)
@@ -21,3 +25,35 @@ def coupling_torque(t_in, omega_in, gear_ratio, k_c):
     (rad/s; GR times the wheel speed, eq 11), ``gear_ratio`` GR (-), ``k_c`` K (N·m·s/rad).
     """
     return gear_ratio * (t_in - k_c * omega_in)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def advance_mechanics(t_bar, omega_m, twist, v, h_m, f_grade, f_load, m_g, b_m, k_sh, d_sh,
+                      gear, k_c, gear_over_r, inv_r, inv_j, inv_m_eff, axle, c_0, c_1, aero,
+                      v_wind):
+    """One mechanical step of ``h_m`` (s) at the mean electromagnetic torque ``t_bar`` (N·m):
+    rotor eq 14, shaft eq 9, coupling eqs 10–11, tractive force eq 5, vehicle eqs 1–6.
+
+    States: ``omega_m`` (rad/s), ``twist`` (rad), ``v`` (m/s). Forces: ``f_grade`` = m·g·sin φ,
+    ``f_load`` (N), ``m_g`` = m·g (N). Parameters (SI, as packed): ``b_m`` (N·m·s/rad),
+    ``k_sh`` (N·m/rad), ``d_sh`` (N·m·s/rad), ``gear`` (-), ``k_c`` (N·m·s/rad), and the
+    hoisted factors ``gear_over_r`` = GR/r (1/m), ``inv_r`` (1/m), ``inv_j`` (1/(kg·m²)),
+    ``inv_m_eff`` = 1/(K_m·m) (1/kg), ``axle`` = b_a/r² (N·s/m), ``c_0`` (-), ``c_1``
+    (s²/m²), ``aero`` = ½ρ·C_D·A_f (kg/m), ``v_wind`` (m/s).
+
+    Semi-implicit Euler: the speeds from the forces at the start, then the twist from the new
+    speeds, which keeps the shaft oscillator's energy bounded (explicit Euler pumps it).
+    Returns the new ``(omega_m, twist, v)``, the mechanical dissipation and the work against
+    gravity over the step (J)."""
+    omega_l = gear_over_r * v
+    slip = omega_m - omega_l
+    t_sh = shaft_torque(twist, omega_m, omega_l, k_sh, d_sh)
+    f_tr = coupling_torque(t_sh, omega_l, gear, k_c) * inv_r
+    f_smooth, f_coulomb = road_load(v, f_grade, f_load, m_g, axle, c_0, c_1, aero, v_wind)
+    v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb, h_m * inv_m_eff)
+    e_loss = ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
+              + (f_smooth - f_grade - f_fr) * v) * h_m
+    e_grade = f_grade * v * h_m
+    omega_m += (t_bar - t_sh - b_m * omega_m) * h_m * inv_j
+    twist += (omega_m - gear_over_r * v_new) * h_m
+    return omega_m, twist, v_new, e_loss, e_grade

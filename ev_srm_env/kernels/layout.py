@@ -92,7 +92,9 @@ P_V_ON = 23       # forward drop of the two switches conducting, 2·V_sw (V)
 P_V_FREE = 24     # forward drop of a switch and a diode (freewheeling), V_sw + V_d (V)
 P_V_DIODES = 25   # forward drop of the two diodes (returning energy), 2·V_d (V)
 P_G_FE = 26       # core-loss conductance G_fe across each phase's magnetising branch (S)
-N_PARAMS = 27
+P_INTEGRATOR = 27  # 0: fixed sub-step dt; 1: event-driven (ev_srm_env.kernels.event)
+P_DT_MAX = 28     # the event-driven integrator's longest step, its mechanical step (s)
+N_PARAMS = 29
 
 Y_T_MEAN = 0
 Y_T_MIN = 1

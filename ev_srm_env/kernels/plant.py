@@ -46,8 +46,17 @@ import numpy as np
 from numba import literally, njit
 
 from . import FASTMATH
-from .converter import MODE_IDLE, device_drop, faulted_switching, update_hysteresis
-from .drivetrain import coupling_torque, shaft_torque
+from .books import load_state, store_outputs, store_state
+from .converter import (
+    MODE_IDLE,
+    device_drop,
+    faulted_switching,
+    has_losses,
+    update_hysteresis,
+    window_position,
+)
+from .drivetrain import advance_mechanics
+from .event import advance_event
 from .layout import (
     C_F_LOAD,
     C_FAULTS,
@@ -68,6 +77,7 @@ from .layout import (
     P_G_FE,
     P_GEAR,
     P_HALF_BAND,
+    P_INTEGRATOR,
     P_J_M,
     P_K_C,
     P_K_M,
@@ -90,57 +100,12 @@ from .layout import (
     TR_THETA,
     TR_TIME,
     TR_V,
-    X_DIST,
-    X_OMEGA,
-    X_PSI,
-    X_THETA,
-    X_TIME,
-    X_TWIST,
-    X_V,
-    Y_DIST,
-    Y_E_CU,
-    Y_E_DC,
-    Y_E_DEVICE,
-    Y_E_EM,
-    Y_E_GRADE,
-    Y_E_IRON,
-    Y_E_LOSS,
-    Y_I_PEAK,
-    Y_I_RMS,
-    Y_OMEGA_MEAN,
-    Y_OVERFLOW,
-    Y_T_MAX,
-    Y_T_MEAN,
-    Y_T_MIN,
-    Y_T_STD,
-    Y_V_MEAN,
 )
 from .magnetics import bilinear, current_affine, grid_cell
-from .vehicle import advance_velocity, road_load
 
 PSI_FLOOR = 1e-9
 """Flux linkage (Wb) below which a phase decaying through its core-loss conductance alone is
 taken as demagnetised (the decay is exponential and would never end; the energy left is < 1 nJ)."""
-
-
-@njit(cache=True)
-def window_position(theta, shift, win_start, period):
-    """Phase angle θ_k = θ − shift and its distance past the window start, both in
-    [0, period) (rad), from the rotor angle ``theta`` in [0, period), the phase's ``shift``
-    (k·stroke, < period) and ``win_start`` (θ_on + offset, in [0, period))."""
-    th = theta - shift
-    if th < 0.0:
-        th += period
-    d = th - win_start
-    if d < 0.0:
-        d += period
-    return th, d
-
-
-@njit(cache=True)
-def has_losses(p):
-    """Whether the packed parameters ``p`` switch on a device drop or the iron loss."""
-    return p[P_V_ON] > 0.0 or p[P_V_FREE] > 0.0 or p[P_V_DIODES] > 0.0 or p[P_G_FE] > 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -219,7 +184,11 @@ def step_plant(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every
     Returns the number of trace rows written. The paper's model runs in a compiled version of
     its own; with device drops, iron loss or a phase fault, a second version takes the phases
     that have them through :func:`extended_substep` (so that the paper's keeps its speed).
+    With ``SimParams.integrator`` = 1 the call goes to the event-driven integrator,
+    :func:`.event.advance_event`, instead.
     """
+    if p[P_INTEGRATOR] != 0.0:
+        return advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every)
     if c[C_FAULTS] != 0.0 or has_losses(p):
         return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, True)
     return _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, False)
@@ -279,18 +248,8 @@ def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, 
     win_start = c[C_THETA_ON] + c[C_OFFSET]
     win_start -= period * math.floor(win_start / period)
 
-    theta = x[X_THETA]
-    omega_m = x[X_OMEGA]
-    twist = x[X_TWIST]
-    v = x[X_V]
-    dist = x[X_DIST]
-    time0 = x[X_TIME]
+    theta, omega_m, twist, v, dist, time0, psis, modes = load_state(x, q)
     dist0 = dist
-    psis = np.empty(q)
-    modes = np.empty(q, np.int64)  # converter modes, integers for the call (floats in x)
-    for k in range(q):
-        psis[k] = x[X_PSI + k]
-        modes[k] = int(x[X_PSI + q + k])
     cells = np.zeros((q, 3))  # cached angle row, flux and current columns per phase
 
     sum_t = 0.0
@@ -446,49 +405,19 @@ def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, 
         dist += v * h_m
         if hold:
             continue
-        omega_l = gear_over_r * v
-        slip = omega_m - omega_l
-        t_sh = shaft_torque(twist, omega_m, omega_l, k_sh, d_sh)
-        f_tr = coupling_torque(t_sh, omega_l, gear, k_c) * inv_r
-        f_smooth, f_coulomb = road_load(v, f_grade, f_load, m_g, axle, c_0, c_1, aero, v_wind)
-        v_new, f_fr = advance_velocity(v, f_tr - f_smooth, f_coulomb, h_m * inv_m_eff)
-        e_loss += ((b_m * omega_m * omega_m + d_sh * slip * slip + k_c * omega_l * omega_l)
-                   + (f_smooth - f_grade - f_fr) * v) * h_m
-        e_grade += f_grade * v * h_m
-        # semi-implicit Euler: speeds from the forces at the start, then the twist from the new
-        # speeds, which keeps the shaft oscillator's energy bounded (explicit Euler pumps it)
-        omega_m += (t_bar - t_sh - b_m * omega_m) * h_m * inv_j
-        v = v_new
-        twist += (omega_m - gear_over_r * v) * h_m
+        omega_m, twist, v, d_loss, d_grade = advance_mechanics(
+            t_bar, omega_m, twist, v, h_m, f_grade, f_load, m_g, b_m, k_sh, d_sh, gear, k_c,
+            gear_over_r, inv_r, inv_j, inv_m_eff, axle, c_0, c_1, aero, v_wind)
+        e_loss += d_loss
+        e_grade += d_grade
 
-    for k in range(q):
-        x[X_PSI + k] = psis[k]
-    for k in range(q):
-        x[X_PSI + q + k] = modes[k]
-    x[X_THETA] = theta
-    x[X_OMEGA] = omega_m
-    x[X_TWIST] = twist
-    x[X_V] = v
-    x[X_DIST] = dist
-    x[X_TIME] = time0 + n_sub * dt  # exact: summing the sub-steps would drift
-
+    store_state(x, psis, modes, theta, omega_m, twist, v, dist,
+                time0 + n_sub * dt)  # exact: summing the sub-steps would drift
     inv_n = 1.0 / max(n_sub, 1)
     mean_t = sum_t * inv_n
-    y[Y_T_MEAN] = mean_t
-    y[Y_T_MIN] = t_min if n_sub > 0 else 0.0
-    y[Y_T_MAX] = t_max if n_sub > 0 else 0.0
-    y[Y_T_STD] = math.sqrt(max(sum_t2 * inv_n - mean_t * mean_t, 0.0))
-    y[Y_I_RMS] = math.sqrt(sum_i2 * inv_n / q)
-    y[Y_I_PEAK] = i_peak
-    y[Y_E_DC] = e_dc
-    y[Y_E_CU] = e_cu
-    y[Y_E_EM] = e_em
-    y[Y_E_LOSS] = e_loss
-    y[Y_E_GRADE] = e_grade
-    y[Y_DIST] = dist - dist0
-    y[Y_V_MEAN] = sum_v * inv_n
-    y[Y_OMEGA_MEAN] = sum_omega * inv_n
-    y[Y_OVERFLOW] = n_over
-    y[Y_E_DEVICE] = e_extra[0]
-    y[Y_E_IRON] = e_extra[1]
+    store_outputs(y, mean_t, t_min if n_sub > 0 else 0.0, t_max if n_sub > 0 else 0.0,
+                  math.sqrt(max(sum_t2 * inv_n - mean_t * mean_t, 0.0)),
+                  math.sqrt(sum_i2 * inv_n / q), i_peak, e_dc, e_cu, e_em, e_loss, e_grade,
+                  dist - dist0, sum_v * inv_n, sum_omega * inv_n, n_over, e_extra[0],
+                  e_extra[1])
     return n_rec
