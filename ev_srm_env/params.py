@@ -344,11 +344,13 @@ class SimParams(NamedTuple):
     """0: the fixed sub-step ``dt`` (the default and the reference); 1: event-driven
     (:mod:`ev_srm_env.kernels.event`): steps up to ``dt_max`` that end at the switching
     instants (window edges and hysteresis crossings located within the step, the end of
-    demagnetisation), a trapezoidal flux update. Either way a call of n sub-steps spans n·dt."""
-    dt_max: float = 50e-6
+    demagnetisation), a flux update by Simpson's rule. Either way a call of n sub-steps spans
+    n·dt."""
+    dt_max: float = 200e-6
     """The event-driven integrator's longest step (s), also its mechanical step (the mechanics
-    at the mean torque over it). Unused by the fixed step. Assumed; ``python
-    scripts/benchmark.py --only event`` measures its accuracy and speed."""
+    at the mean torque over it). Unused by the fixed step. Chosen as the longest of 50, 100
+    and 200 µs (all within the accuracy limits of ``python scripts/benchmark.py --only event``)
+    that the shaft check below allows with margin for the randomised mass (≤ 205 µs at ×0.8)."""
 
     def check(self) -> SimParams:
         _check_finite(self)

@@ -52,6 +52,7 @@ from typing import cast
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from ev_srm_env.kernels import layout as L  # noqa: E402
 from ev_srm_env.kernels.plant import step_plant  # noqa: E402
 from ev_srm_env.plant import Plant  # noqa: E402
 
@@ -193,77 +194,113 @@ def _sim(**fields):
     return params._replace(sim=params.sim._replace(**fields))
 
 
-def _cycle_run(policy: str, params) -> tuple[dict, float]:
+class _Enough(Exception):
+    """Ends a run of :func:`_cycle_run` after its ``steps``."""
+
+
+def _cycle_run(policy: str, params, control_dt: float = 5e-3,
+               steps: int | None = None) -> tuple[dict, float, int]:
     """The paper cycle under ``policy`` (built on the default env, so that every integrator
-    sees the same controller and tables) on a plant of ``params``: the record and the CPU
-    time of its compiled control steps (s)."""
+    sees the same controller and tables) on a plant of ``params``: the record, the CPU time of
+    its compiled control steps (s) and their number. ``control_dt`` and ``steps`` (default:
+    the whole cycle) shorten the calls and the run, for :func:`_call_cost`."""
     import ev_srm_env.env as env_module
     from agents.evaluate import make_env, make_policy, run_episode
     from ev_srm_env.kernels.control import control_step
 
-    spent = [0.0]
+    spent, calls = [0.0], [0]
 
     def timed(*args):
+        if steps is not None and calls[0] >= steps:
+            raise _Enough
         c0 = time.thread_time()
         out = control_step(*args)
         spent[0] += time.thread_time() - c0
+        calls[0] += 1
         return out
 
     pol = make_policy(policy, make_env(policy, "paper_cycle"))
-    env = make_env(policy, "paper_cycle", params=params)
+    env = make_env(policy, "paper_cycle", params=params, control_dt=control_dt)
     env_module.control_step = timed  # type: ignore[assignment]  # the kernel, timed
+    record: dict = {}
     try:
         record = run_episode(env, pol, seed=0)
+    except _Enough:
+        pass
     finally:
         env_module.control_step = control_step
-    return record, spent[0]
+    return record, spent[0], calls[0]
 
 
-def _open_run(params) -> tuple[dict, float]:
-    """2 s from rest at −5°/25°/6 A in 5 ms calls: the speeds, distance and DC-link energy as
-    a record, and the CPU time of the plant calls (s)."""
+def _call_cost(policy: str | None, params, calls: int = 2000) -> float:
+    """CPU time (s) of one call that integrates a single sub-step: the control step's cost
+    that does not depend on the integrator (numba's dispatch, the control law, observation and
+    reward, the timer itself), or for ``policy`` None the plant kernel's (dispatch, timer)."""
+    if policy is not None:
+        _, cpu, n = _cycle_run(policy, params, control_dt=params.sim.dt, steps=calls)
+        return cpu / n
+    _, cpu, n = _open_run(params, n_sub=1, calls=calls)
+    return cpu / n
+
+
+def _open_run(params, n_sub: int | None = None, calls: int = 400) -> tuple[dict, float, int]:
+    """``calls`` plant calls of 5 ms (or ``n_sub`` sub-steps) from rest at −5°/25°/6 A: the
+    speeds, distance and DC-link energy as a record, the CPU time of the compiled plant calls
+    (s, called directly: no Python of :meth:`Plant.step`) and their number."""
     import numpy as np
 
     plant = Plant(params)
     plant.reset()
-    n = round(5e-3 / plant.dt)
+    n = round(5e-3 / plant.dt) if n_sub is None else n_sub
+    plant._set_commands(-5 * DEG, 25 * DEG, 6.0, 0.0, 0.0, 0.0)  # as Plant.step sets them
+    args = (plant.state, plant.cmd, plant.p, plant.tables.current, plant.tables.torque,
+            plant.grid, n, plant.dt, plant.out, plant._no_trace, 1)
     v, e_dc, spent = [], [], 0.0
-    for _ in range(400):
+    for _ in range(calls):
         c0 = time.thread_time()
-        res, _ = plant.step(-5 * DEG, 25 * DEG, 6.0, n)
+        step_plant(*args)
         spent += time.thread_time() - c0
-        v.append(plant.v)
-        e_dc.append(res.e_dc)
-    dist = np.full(len(v), plant.state[4])
-    return {"v": np.array(v), "e_dc": np.array(e_dc), "distance": dist}, spent
+        v.append(plant.state[L.X_V])
+        e_dc.append(plant.out[L.Y_E_DC])
+    dist = np.full(len(v), plant.state[L.X_DIST])
+    return {"v": np.array(v), "e_dc": np.array(e_dc), "distance": dist}, spent, calls
 
 
 def event_rows(repeats: int) -> list[str]:
     """The event part's table rows: per case, each integrator's errors against the 0.5 µs
-    reference and CPU times, and the event-driven one's speed-up over the 2 µs fixed step."""
+    reference, the CPU time of the calls and of the integration in them (the calls' cost
+    that does not depend on the integrator, :func:`_call_cost`, taken off), and the
+    event-driven integrator's speed-up over the 2 µs fixed step by each."""
     import numpy as np
 
     rows = []
-    cases = {"paper cycle, fixed-angle": lambda p: _cycle_run("fixed", p),
-             "paper cycle, look-up table": lambda p: _cycle_run("lut", p),
-             "open loop −5°/25°/6 A, 2 s": _open_run}
-    for name, run in cases.items():
-        ref, _ = run(_sim(**EVENT_CASES["fine"]))
+    cases = {"paper cycle, fixed-angle": "fixed", "paper cycle, look-up table": "lut",
+             "open loop −5°/25°/6 A, 2 s": None}
+    for name, policy in cases.items():
+        def run(params, policy=policy):
+            return _cycle_run(policy, params) if policy else _open_run(params)
+
+        ref, _, _ = run(_sim(**EVENT_CASES["fine"]))
         best = {"fixed": math.inf, "event": math.inf}
-        recs = {}
+        cost = {"fixed": math.inf, "event": math.inf}
+        recs, calls = {}, 0
         for _ in range(repeats):  # the two in alternating rounds
             for kind in best:
-                recs[kind], cpu = run(_sim(**EVENT_CASES[kind]))
+                recs[kind], cpu, calls = run(_sim(**EVENT_CASES[kind]))
                 best[kind] = min(best[kind], cpu)
+                cost[kind] = min(cost[kind], _call_cost(policy, _sim(**EVENT_CASES[kind])))
         errs = {}
         for kind, rec in recs.items():
             errs[kind] = (100 * np.max(np.abs(rec["v"] - ref["v"])) / 0.6,
                           100 * (rec["distance"][-1] / ref["distance"][-1] - 1),
                           100 * (rec["e_dc"].sum() / ref["e_dc"].sum() - 1))
+        work = {k: best[k] - calls * cost[k] for k in best}
         cells = " | ".join(f"{errs[k][0]:.3f} / {errs[k][1]:+.4f} / {errs[k][2]:+.4f}"
                            for k in ("fixed", "event"))
-        rows.append(f"| {name} | {cells} | {best['fixed']:.4f} | {best['event']:.4f} | "
-                    f"{best['fixed'] / best['event']:.2f}× |")
+        rows.append(f"| {name} | {cells} | {best['fixed']:.4f} ({work['fixed']:.4f}) | "
+                    f"{best['event']:.4f} ({work['event']:.4f}) | "
+                    f"{best['fixed'] / best['event']:.2f}× ({work['fixed'] / work['event']:.2f}×) "
+                    f"| {1e6 * cost['event']:.1f} |")
     return rows
 
 
@@ -464,10 +501,14 @@ def main(argv=None) -> None:
                   f"{SimParams().dt_max * 1e6:g} µs) against the 2 µs fixed step, both against "
                   f"a 0.5 µs fixed step: the largest speed difference (% of 0.6 m/s) / the "
                   f"distance's / the DC-link energy's (%), and the CPU time of the compiled "
-                  f"control steps (s; the open loop: the plant calls). Goal: ≤ 0.1 / 0.05 / "
+                  f"calls, the env's control steps (the open loop: the plant calls), with the "
+                  f"integration in them in brackets: the calls' time less their number × the "
+                  f"cost of a call that integrates one sub-step (numba's dispatch, the control "
+                  f"law, observation and reward, the timer; last column). Goal: ≤ 0.1 / 0.05 / "
                   f"0.05 and ≥ 5× on the paper cycle.", "",
-                  "| case | 2 µs fixed step: errors | event-driven: errors | 2 µs fixed (CPU s) "
-                  "| event-driven (CPU s) | speed-up |", "|---|---|---|---|---|---|"]
+                  "| case | 2 µs fixed step: errors | event-driven: errors | 2 µs fixed: CPU s "
+                  "(integration) | event-driven: CPU s (integration) | speed-up (integration) "
+                  "| cost of a call (µs) |", "|---|---|---|---|---|---|---|"]
         lines += event_rows(args.repeats)
     flags = "".join(f" {f}" for f in (["--quick"] if args.quick else [])
                     + ([f"--only {' '.join(args.only)}"] if args.only else [])

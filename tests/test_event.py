@@ -66,10 +66,12 @@ def test_the_table_1_cycle_matches_a_half_microsecond_fixed_step(params, policy)
 
 @pytest.mark.slow
 def test_halving_the_longest_step_changes_little(params, tables):
-    """The event-driven run at dt_max = 50 µs and at 25 µs: speeds within 0.05 % of 0.6 m/s,
-    energy within 0.05 %: the longest step is converged."""
-    runs = [_open_loop(_with(params, integrator=1.0, dt_max=h), tables, seconds=1.0)
-            for h in (50e-6, 25e-6)]
+    """The event-driven run at its default dt_max (200 µs) and at half of it: speeds within
+    0.05 % of 0.6 m/s, energy within 0.05 %: the longest step is converged."""
+    h = params.sim.dt_max
+    assert h == 200e-6
+    runs = [_open_loop(_with(params, integrator=1.0, dt_max=dt_max), tables, seconds=1.0)
+            for dt_max in (h, h / 2)]
     assert np.max(np.abs(runs[0][0] - runs[1][0])) < 5e-4 * V_TOP
     assert runs[0][2] == pytest.approx(runs[1][2], rel=5e-4)
 

@@ -2,45 +2,50 @@
 the fixed sub-step of :mod:`.plant`, with steps that end where something switches.
 
 The call's span n_sub·dt is cut into equal mechanical steps of at most ``SimParams.dt_max``.
-Within one the motor speed is held (as within the fixed step's block of ``mech_every``
-sub-steps), so each phase angle θ_k(τ) = θ_k(0) + ω_m·τ is known in closed form and the phases
-are independent. Each phase is advanced through the mechanical step by electrical steps that
-end at its events:
+Within one the motor speed is held at ω_h, so each phase angle θ_k(τ) = θ_k(0) + ω_h·τ is
+known in closed form and the phases are independent. ω_h is the step's midpoint speed
+predicted from the acceleration at its start (eq 14 with the instantaneous torque, the shaft
+torque of eq 9 and the rotor drag), so that the angle is second order in the step; the
+mechanics then advances over the step on the mean torque (semi-implicit Euler, as for the
+fixed step). Each phase is advanced through the mechanical step by electrical steps that end
+at its events:
 
 * **window edges** (θ_on + offset, θ_off + offset of the angle the converter sees): their times
   follow from θ_k(τ) exactly;
 * **hysteresis crossings** (i reaching i_ref + band/2 while on, i_ref − band/2 while
-  chopping): a step that crosses is shortened to the crossing, located by linear interpolation
-  of the current over the step and one secant refinement, and the converter switches there (the
-  fixed step switches at the first sub-step after the crossing, overshooting the band by up to
-  u·dt/L);
+  chopping): a step that crosses is shortened to the crossing, located by the parabola
+  through the currents at the step's start, middle and end, refined by one secant step when
+  more than :data:`CROSSING_TOL` off, and the converter switches there (the fixed step
+  switches at the first sub-step after the crossing, overshooting the band by up to u·dt/L);
 * **the end of demagnetisation** (ψ reaching zero, the diodes blocking): located by linear
   interpolation of the flux, as the fixed step does within its sub-step;
 * the end of the mechanical step.
 
-Between events the flux follows eq 12, dψ/dt = u − R·i(θ, ψ), by the trapezoidal rule,
-ψ₁ = ψ₀ + h·(u − R·(i₀ + i₁)/2), solved exactly for ψ₁ because the current table is affine in ψ
-within a cell at the step's end angle (i₁ = α₁ + β₁·ψ₁): second order, one current and one
-torque look-up per step. An idle phase (no flux, outside its window) costs nothing until its
-window opens.
+Between events the flux follows eq 12, dψ/dt = u − R·i(θ, ψ), by Simpson's rule,
+ψ₁ = ψ₀ + h·u − R·(h/6)·(i₀ + 4·i_m + i₁) (:func:`simpson_step`), solved exactly for ψ₁
+because the current table is affine in ψ within a cell at the step's end angle
+(i₁ = α₁ + β₁·ψ₁); i_m is looked up at the step's middle. Per step: two current and two torque
+look-ups. An idle phase (no flux, outside its window) costs nothing until its window opens.
 
-Books, per electrical step of length h with ī = (i₀ + i₁)/2: the DC link delivers u_link·ī·h,
-the devices take (u_link − u)·ī·h, the copper R·ī·ī*·h (ī* the trapezoid's mean current, which
-differs from ī only where the current clamps at zero), so that DC energy − device − copper loss
-= ī·Δψ, the trapezoid of ∫i dψ. The torque enters the mechanics as its trapezoidal mean over
-the mechanical step, the work ∫T_e·ω_m dt as the mechanics sees it (as for the fixed step).
+Books, per electrical step of length h, by the same rule (q_i = (h/6)·(i₀ + 4·i_m + i₁), and
+likewise for i² and T_e): the DC link delivers u_link·q_i, the devices take (u_link − u)·q_i,
+the copper R·q_i², so that DC energy − device − copper loss = u·q_i − R·q_i², Simpson's
+∫i dψ along the step's flux update. A step that ends where the flux reaches zero uses the
+trapezoid, with the current falling to zero. The torque enters the mechanics as its mean over
+the mechanical step, the work ∫T_e dθ as T̄_e·ω_h·h.
 
 Outputs: the mean torque is the time average; the torque's minimum, maximum and standard
 deviation are over the instantaneous torque at the ends of the mechanical steps; the RMS
-current is the time average of i² (trapezoidal); ``Y_OVERFLOW`` counts electrical steps. The
-trace rows fall at the same times as the fixed step's (every ``trace_every``·dt), the currents
-and torques interpolated linearly within the electrical step that holds them.
+current is the time average of i²; ``Y_OVERFLOW`` counts the electrical steps that end beyond
+the flux table (as the fixed step counts its sub-steps). The trace rows fall at the same times
+as the fixed step's (every ``trace_every``·dt), the currents and torques interpolated linearly
+within the electrical step that holds them.
 
 The rotor must turn less than half an electrical period per mechanical step (at the default
-50 µs, below 10,000 rad/s); a state beyond it (a blow-up) ends the call with a non-finite
+200 µs, below 2,600 rad/s); a state beyond it (a blow-up) ends the call with a non-finite
 speed, which :class:`ev_srm_env.plant.Plant` refuses. The iron loss (``LossParams.g_fe``) is
-not in this integrator (``PlantParams.check`` refuses
-it); the device drops and the phase faults are.
+not in this integrator (``PlantParams.check`` refuses it); the device drops and the phase
+faults are.
 """
 
 import math
@@ -60,7 +65,7 @@ from .converter import (
     update_hysteresis,
     window_position,
 )
-from .drivetrain import advance_mechanics
+from .drivetrain import advance_mechanics, shaft_torque
 from .layout import (
     C_F_LOAD,
     C_FAULTS,
@@ -112,32 +117,77 @@ refinement: 0.1 mA, a fifteenth to a fiftieth of the fixed 2 µs step's overshoo
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def trapezoid_step(i_table, psi, i0, th1, u, r_s, h, inv_d_theta, inv_d_psi, last_theta,
-                   last_psi, j, j_f, kk, kk_f):
-    """The flux at the end of a step of ``h`` (s) by the trapezoidal rule of eq 12, from the
-    flux ``psi`` (Wb) and current ``i0`` (A) at its start, the phase angle ``th1`` at its end
-    (rad, in [0, period)), the winding voltage ``u`` (V) and resistance ``r_s`` (Ω).
+def midpoint_sample(i_table, t_table, th, psi, inv_d_theta, inv_d_psi, inv_d_i, last_theta,
+                    last_psi, last_i):
+    """The current (A, clamped at 0) and torque (N·m) at the phase angle ``th`` (rad) and flux
+    ``psi`` (Wb), looked up afresh (the grids' factors and last cells as for
+    :func:`simpson_step`)."""
+    x_th = th * inv_d_theta
+    j, j_f = grid_cell(x_th, np.uint64(0), -1.0, last_theta)
+    w_th = x_th - j_f
+    kk, kk_f = grid_cell(max(psi, 0.0) * inv_d_psi, np.uint64(0), -1.0, last_psi)
+    alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
+    i_m = max(alpha + beta * psi, 0.0)
+    x_i = i_m * inv_d_i
+    kt, kt_f = grid_cell(x_i, np.uint64(0), -1.0, last_i)
+    return i_m, bilinear(t_table, j, w_th, kt, x_i - kt_f)
 
-    i₁ = α₁ + β₁·ψ₁ within the current table's cell at (θ₁, ψ₁), so ψ₁ = ψ₀ + h·(u − R·(i₀ +
-    α₁ + β₁·ψ₁)/2) is solved exactly; the cell is found from an Euler predictor and, if ψ₁ ends
-    in another, solved once more there. ``inv_d_theta`` (1/rad), ``inv_d_psi`` (1/Wb) and the
-    last cells are the grid's; ``j``/``j_f``, ``kk``/``kk_f`` the cached cells. Returns ψ₁ (Wb,
-    possibly negative: the caller ends the step at zero), i₁ before clamping (A), the angle
-    cell and weight, and the flux cell."""
+
+@njit(cache=True, fastmath=FASTMATH)
+def simpson_step(i_table, t_table, psi, i0, th_m, th1, u, r_s, h, inv_d_theta, inv_d_psi,
+                 inv_d_i, last_theta, last_psi, last_i, j, j_f, kk, kk_f):
+    """The flux at the end of a step of ``h`` (s) by Simpson's rule for eq 12, from the flux
+    ``psi`` (Wb) and current ``i0`` (A) at its start, the phase angles ``th_m`` at its middle
+    and ``th1`` at its end (rad, in [0, period)), the winding voltage ``u`` (V) and resistance
+    ``r_s`` (Ω).
+
+    ψ₁ = ψ₀ + h·u − R·(h/6)·(i₀ + 4·i_m + i₁), with i_m the current at the middle, looked up at
+    the Euler half step ψ₀ + (h/2)·(u − R·i₀): that flux's O(h²) error enters ψ₁ scaled by
+    (2/3)·R·h·∂i/∂ψ, about 3 % at 200 µs near the unaligned position and less where the
+    inductance is larger. i₁ = α₁ + β₁·ψ₁ within the current table's cell at (θ₁, ψ₁), so that
+    ψ₁ is solved exactly. The cell is found from an Euler
+    predictor and, if ψ₁ ends in another, solved once more there. The middle's look-up does
+    not wait for the end's (the two chains overlap). ``inv_d_theta`` (1/rad), ``inv_d_psi``
+    (1/Wb), ``inv_d_i`` (1/A) and the last cells are the grids'; ``j``/``j_f``, ``kk``/``kk_f``
+    the cached cells. Returns ψ₁ (Wb, possibly negative: the caller ends the step at zero),
+    i₁ before clamping (A), the angle cell and weight, the flux cell, and the current (A) and
+    torque (N·m) at the middle."""
+    drive = u - r_s * i0
+    i_m, t_m = midpoint_sample(i_table, t_table, th_m, psi + 0.5 * h * drive, inv_d_theta,
+                               inv_d_psi, inv_d_i, last_theta, last_psi, last_i)
     x_th = th1 * inv_d_theta
     j, j_f = grid_cell(x_th, j, j_f, last_theta)
     w_th = x_th - j_f
-    psi_p = psi + (u - r_s * i0) * h
-    kk, kk_f = grid_cell(max(psi_p, 0.0) * inv_d_psi, kk, kk_f, last_psi)
+    kk, kk_f = grid_cell(max(psi + drive * h, 0.0) * inv_d_psi, kk, kk_f, last_psi)
     alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
-    half_rh = 0.5 * r_s * h
-    psi1 = (psi + u * h - half_rh * (i0 + alpha)) / (1.0 + half_rh * beta)
+    r6 = r_s * h / 6.0
+    known = psi + u * h - r6 * (i0 + 4.0 * i_m)
+    psi1 = (known - r6 * alpha) / (1.0 + r6 * beta)
     kk2, kk2_f = grid_cell(max(psi1, 0.0) * inv_d_psi, kk, kk_f, last_psi)
     if kk2_f != kk_f:
         kk, kk_f = kk2, kk2_f
         alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
-        psi1 = (psi + u * h - half_rh * (i0 + alpha)) / (1.0 + half_rh * beta)
-    return psi1, alpha + beta * psi1, j, j_f, w_th, kk, kk_f
+        psi1 = (known - r6 * alpha) / (1.0 + r6 * beta)
+    return psi1, alpha + beta * psi1, j, j_f, w_th, kk, kk_f, i_m, t_m
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def crossing_fraction(i0, i_m, i1, thr):
+    """Where in a step (a fraction in (0, 1]) the current crosses ``thr`` (A): the root of the
+    parabola through the currents at the step's start ``i0``, middle ``i_m`` and end ``i1``
+    (A; i0 and i1 on either side of thr), or of the chord where the parabola gives none."""
+    g = thr - i0
+    d1 = i1 - i0
+    b = 4.0 * (i_m - i0) - d1
+    c = d1 - b  # i(s) = i0 + b·s + c·s², s the fraction of the step
+    disc = b * b + 4.0 * c * g
+    if disc >= 0.0:
+        den = b + math.copysign(math.sqrt(disc), b)
+        if den != 0.0:
+            s = 2.0 * g / den
+            if 0.0 < s <= 1.0:
+                return s
+    return g / d1
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -220,6 +270,20 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
     cells = np.zeros((q, 3))
     i_carry = np.zeros(q)  # each phase's current (A) and torque (N·m) at the last step's end
     t_carry = np.zeros(q)
+    for k in range(q):  # at the call's start, from the fluxes
+        if psis[k] > 0.0:
+            th0, _ = window_position(theta, k * stroke, win_start, period)
+            j, j_f = grid_cell(th0 * inv_d_theta, np.uint64(0), -1.0, last_theta)
+            w_th = th0 * inv_d_theta - j_f
+            kk, kk_f = grid_cell(psis[k] * inv_d_psi, np.uint64(0), -1.0, last_psi)
+            alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
+            i_carry[k] = max(alpha + beta * psis[k], 0.0)
+            x_i = i_carry[k] * inv_d_i
+            kt, kt_f = grid_cell(x_i, np.uint64(0), -1.0, last_i)
+            t_carry[k] = bilinear(t_table, j, w_th, kt, x_i - kt_f)
+            cells[k, 0] = j_f
+            cells[k, 1] = kk_f
+            cells[k, 2] = kt_f
 
     span = n_sub * dt
     n_blk = 0
@@ -249,6 +313,15 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
 
     for b in range(n_blk):
         t_blk0 = b * h_blk  # the mechanical step's start within the call (s)
+        # the speed held within the step: the midpoint's, predicted from the acceleration at
+        # the step's start (eq 14 with the instantaneous torque), so that θ is second order
+        w_h = omega_m
+        if not hold:
+            t_start = 0.0
+            for k in range(q):
+                t_start += t_carry[k]
+            t_sh = shaft_torque(twist, omega_m, gear_over_r * v, k_sh, d_sh)
+            w_h = omega_m + 0.5 * h_blk * (t_start - t_sh - b_m * omega_m) * inv_j
         # the trace rows of this step: times r·t_row in [t_blk0, t_blk0 + h_blk)
         r_lo = n_rec
         r_hi = n_rec
@@ -257,7 +330,7 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
         for r in range(r_lo, r_hi):
             tau_r = r * t_row - t_blk0
             trace[r, TR_TIME] = time0 + r * t_row
-            trace[r, TR_THETA] = phase_angle(theta, omega_m, tau_r, period)
+            trace[r, TR_THETA] = phase_angle(theta, w_h, tau_r, period)
             trace[r, TR_OMEGA] = omega_m
             trace[r, TR_V] = v
             trace[r, TR_T_E] = 0.0
@@ -265,7 +338,7 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                 trace[r, TR_PHASE + k] = 0.0
         n_rec = r_hi
 
-        speed = abs(omega_m)
+        speed = abs(w_h)
         if not speed * h_blk < 0.5 * period:
             # a blown-up state (or NaN): the edges would come faster than steps can follow;
             # end the call with a non-finite state, which the Plant refuses
@@ -280,9 +353,9 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
             th0, d = window_position(theta, shift, win_start, period)
             in_win = d < width
             # time to the next window edge at the held speed
-            if omega_m > 0.0:
-                t_edge = ((width - d) if in_win else (period - d)) / omega_m
-            elif omega_m < 0.0:
+            if w_h > 0.0:
+                t_edge = ((width - d) if in_win else (period - d)) / w_h
+            elif w_h < 0.0:
                 t_edge = (d if in_win else d - width) / speed
             else:
                 t_edge = math.inf
@@ -302,16 +375,6 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
             # (computed afresh at the call's start)
             i0 = i_carry[k]
             t0 = t_carry[k]
-            if psi > 0.0 and b == 0:
-                x_th = th0 * inv_d_theta
-                j, j_f = grid_cell(x_th, j, j_f, last_theta)
-                w_th = x_th - j_f
-                kk, kk_f = grid_cell(psi * inv_d_psi, kk, kk_f, last_psi)
-                alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
-                i0 = max(alpha + beta * psi, 0.0)
-                x_i = i0 * inv_d_i
-                kt, kt_f = grid_cell(x_i, kt, kt_f, last_i)
-                t0 = bilinear(t_table, j, w_th, kt, x_i - kt_f)
             tau = 0.0
             r = r_lo
             while True:
@@ -345,11 +408,14 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                     i1 = 0.0
                     t1 = 0.0
                     located = False
+                    q_t = 0.5 * t0 * h_end
+                    q_i2 = 0.5 * i0 * i0 * h_end
                 else:
-                    th1 = phase_angle(th0, omega_m, t_stop, period)
-                    psi1, i1u, j, j_f, w_th, kk, kk_f = trapezoid_step(
-                        i_table, psi, i0, th1, u, r_s, h, inv_d_theta, inv_d_psi, last_theta,
-                        last_psi, j, j_f, kk, kk_f)
+                    th1 = phase_angle(th0, w_h, t_stop, period)
+                    th_m = phase_angle(th0, w_h, tau + 0.5 * h, period)
+                    psi1, i1u, j, j_f, w_th, kk, kk_f, i_m, t_m = simpson_step(
+                        i_table, t_table, psi, i0, th_m, th1, u, r_s, h, inv_d_theta,
+                        inv_d_psi, inv_d_i, last_theta, last_psi, last_i, j, j_f, kk, kk_f)
                     h_end = h
                     located = False
                     # a hysteresis crossing within the step: end the step there
@@ -357,34 +423,35 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                     crossed = ((mode == MODE_ON and i1u >= upper and i0 < upper)
                                or (mode == MODE_CHOP and i1u <= lower and i0 > lower))
                     if crossed:
-                        h_c = h * (thr - i0) / (i1u - i0)
-                        th1 = phase_angle(th0, omega_m, tau + h_c, period)
-                        psi_c, i_c, j, j_f, w_th, kk, kk_f = trapezoid_step(
-                            i_table, psi, i0, th1, u, r_s, h_c, inv_d_theta, inv_d_psi,
-                            last_theta, last_psi, j, j_f, kk, kk_f)
+                        h_c = h * crossing_fraction(i0, i_m, i1u, thr)
+                        th1 = phase_angle(th0, w_h, tau + h_c, period)
+                        th_m = phase_angle(th0, w_h, tau + 0.5 * h_c, period)
+                        psi_c, i_c, j, j_f, w_th, kk, kk_f, i_m, t_m = simpson_step(
+                            i_table, t_table, psi, i0, th_m, th1, u, r_s, h_c, inv_d_theta,
+                            inv_d_psi, inv_d_i, last_theta, last_psi, last_i, j, j_f, kk, kk_f)
                         if abs(i_c - thr) > CROSSING_TOL and i_c != i0:
                             # secant through the two points that bracket the crossing best
                             if (i_c < thr) == (mode == MODE_ON):
                                 h_c = h_c + (h - h_c) * (thr - i_c) / (i1u - i_c)
                             else:
                                 h_c = h_c * (thr - i0) / (i_c - i0)
-                            th1 = phase_angle(th0, omega_m, tau + h_c, period)
-                            psi_c, i_c, j, j_f, w_th, kk, kk_f = trapezoid_step(
-                                i_table, psi, i0, th1, u, r_s, h_c, inv_d_theta, inv_d_psi,
-                                last_theta, last_psi, j, j_f, kk, kk_f)
+                            th1 = phase_angle(th0, w_h, tau + h_c, period)
+                            th_m = phase_angle(th0, w_h, tau + 0.5 * h_c, period)
+                            psi_c, i_c, j, j_f, w_th, kk, kk_f, i_m, t_m = simpson_step(
+                                i_table, t_table, psi, i0, th_m, th1, u, r_s, h_c,
+                                inv_d_theta, inv_d_psi, inv_d_i, last_theta, last_psi, last_i,
+                                j, j_f, kk, kk_f)
                         h_end = h_c
                         psi1 = psi_c
                         i1u = i_c
                         located = True
                     if psi1 < 0.0:
                         # the flux ends at zero within the step: the diodes stop conducting
-                        # (ψ is linear in τ under the trapezoid's mean current ī*)
+                        # (ψ taken as linear in τ, the current as falling linearly to zero)
                         h_end = h_end * psi / (psi - psi1)
-                        i_mean = 0.5 * i0  # ī over the step, the current ending at zero
-                        e_dc += u_link * i_mean * h_end
-                        if extended:
-                            e_dev += (u_link - u) * i_mean * h_end
-                        e_cu += r_s * i_mean * 0.5 * (i0 + i1u) * h_end
+                        q_i = 0.5 * i0 * h_end
+                        q_i2 = 0.5 * i0 * i0 * h_end
+                        q_t = 0.5 * t0 * h_end
                         psi1 = 0.0
                         i1 = 0.0
                         t1 = 0.0
@@ -393,21 +460,24 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                             mode = MODE_IDLE
                     else:
                         i1 = max(i1u, 0.0)
-                        i_mean = 0.5 * (i0 + i1)
-                        e_dc += u_link * i_mean * h_end
-                        if extended:
-                            e_dev += (u_link - u) * i_mean * h_end
-                        e_cu += r_s * i_mean * 0.5 * (i0 + i1u) * h_end
                         x_i = i1 * inv_d_i
                         kt, kt_f = grid_cell(x_i, kt, kt_f, last_i)
                         t1 = bilinear(t_table, j, w_th, kt, x_i - kt_f)
+                        sixth = h_end / 6.0  # Simpson's rule, as the flux update's
+                        q_i = sixth * (i0 + 4.0 * i_m + i1)
+                        q_i2 = sixth * (i0 * i0 + 4.0 * i_m * i_m + i1 * i1)
+                        q_t = sixth * (t0 + 4.0 * t_m + t1)
                         if crossed:
                             mode = MODE_CHOP if mode == MODE_ON else MODE_ON
+                    e_dc += u_link * q_i
+                    if extended:
+                        e_dev += (u_link - u) * q_i
+                    e_cu += r_s * q_i2
                     if psi1 > psi_max:
                         n_over += 1
-                # the step's books: torque (trapezoid), i², peak, trace rows
-                blk_int_t += 0.5 * (t0 + t1) * h_end
-                int_i2 += 0.5 * (i0 * i0 + i1 * i1) * h_end
+                # the step's books: torque, i², peak, trace rows
+                blk_int_t += q_t
+                int_i2 += q_i2
                 if i1 > i_peak:
                     i_peak = i1
                 tau_end = tau + h_end
@@ -449,11 +519,11 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
             t_max = t_end
         int_t += blk_int_t
         t_bar = blk_int_t / h_blk
-        e_em += t_bar * omega_m * h_blk
+        e_em += t_bar * w_h * h_blk
         int_v += v * h_blk
-        int_omega += omega_m * h_blk
+        int_omega += w_h * h_blk
         dist += v * h_blk
-        theta += omega_m * h_blk  # eq 15 at the held speed
+        theta += w_h * h_blk  # eq 15 at the held speed
         theta -= period * math.floor(theta / period)
         if hold:
             continue
