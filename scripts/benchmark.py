@@ -22,8 +22,11 @@
   both measured against a 0.5 µs fixed step: the Table-1 (paper) cycle under each of the
   paper's controllers through the env and an open-loop 2 s run from rest at −5°/25°/6 A; the
   largest speed difference (% of 0.6 m/s), the distance's and the DC-link energy's (%), and
-  the CPU time of the compiled control steps (the open loop: of the plant calls), best of
-  ``--repeats``, the two integrators timed in alternating rounds;
+  the CPU time of the compiled control steps (the open loop: of the plant kernel's calls, made
+  directly), best of ``--repeats``, the two integrators timed in alternating rounds; beside
+  it the integration's alone, less the calls' number × the CPU time of a call integrating one
+  sub-step (measured for each integrator: dispatch, control law, timer). The integration's
+  figure is a difference, so its ratio carries about twice the noise of the other;
 * the share of SB3 PPO's and SAC's wall time spent in the env (time inside ``step`` and
   ``reset`` of the VecEnv over a short training run with the hyperparameters of
   ``agents/hyperparams/``, one torch thread), with DummyVecEnv and with the batched env.
@@ -300,7 +303,7 @@ def event_rows(repeats: int) -> list[str]:
         rows.append(f"| {name} | {cells} | {best['fixed']:.4f} ({work['fixed']:.4f}) | "
                     f"{best['event']:.4f} ({work['event']:.4f}) | "
                     f"{best['fixed'] / best['event']:.2f}× ({work['fixed'] / work['event']:.2f}×) "
-                    f"| {1e6 * cost['event']:.1f} |")
+                    f"| {1e6 * cost['fixed']:.1f} / {1e6 * cost['event']:.1f} |")
     return rows
 
 
@@ -504,8 +507,8 @@ def main(argv=None) -> None:
                   f"calls, the env's control steps (the open loop: the plant calls), with the "
                   f"integration in them in brackets: the calls' time less their number × the "
                   f"cost of a call that integrates one sub-step (numba's dispatch, the control "
-                  f"law, observation and reward, the timer; last column). Goal: ≤ 0.1 / 0.05 / "
-                  f"0.05 and ≥ 5× on the paper cycle.", "",
+                  f"law, observation and reward, the timer; last column, fixed / event-driven). "
+                  f"Goal: ≤ 0.1 / 0.05 / 0.05 and ≥ 5× on the paper cycle.", "",
                   "| case | 2 µs fixed step: errors | event-driven: errors | 2 µs fixed: CPU s "
                   "(integration) | event-driven: CPU s (integration) | speed-up (integration) "
                   "| cost of a call (µs) |", "|---|---|---|---|---|---|---|"]

@@ -13,10 +13,12 @@ at its events:
 * **window edges** (θ_on + offset, θ_off + offset of the angle the converter sees): their times
   follow from θ_k(τ) exactly;
 * **hysteresis crossings** (i reaching i_ref + band/2 while on, i_ref − band/2 while
-  chopping): a step that crosses is shortened to the crossing, located by the parabola
-  through the currents at the step's start, middle and end, refined by one secant step when
-  more than :data:`CROSSING_TOL` off, and the converter switches there (the fixed step
-  switches at the first sub-step after the crossing, overshooting the band by up to u·dt/L);
+  chopping): a step whose middle or end is past the band's edge is shortened to the
+  crossing, located by the parabola through the currents at the step's start, middle and end,
+  refined by one secant step when more than :data:`CROSSING_TOL` off, and the converter
+  switches there (the fixed step switches at the first sub-step after the crossing,
+  overshooting the band by up to u·dt/L); a located step still short of the edge by more
+  than that does not switch, and the next step goes on to the edge;
 * **the end of demagnetisation** (ψ reaching zero, the diodes blocking): located by linear
   interpolation of the flux, as the fixed step does within its sub-step;
 * the end of the mechanical step.
@@ -30,9 +32,10 @@ look-ups. An idle phase (no flux, outside its window) costs nothing until its wi
 Books, per electrical step of length h, by the same rule (q_i = (h/6)·(i₀ + 4·i_m + i₁), and
 likewise for i² and T_e): the DC link delivers u_link·q_i, the devices take (u_link − u)·q_i,
 the copper R·q_i², so that DC energy − device − copper loss = u·q_i − R·q_i², Simpson's
-∫i dψ along the step's flux update. A step that ends where the flux reaches zero uses the
-trapezoid, with the current falling to zero. The torque enters the mechanics as its mean over
-the mechanical step, the work ∫T_e dθ as T̄_e·ω_h·h.
+∫i dψ along the step's flux update. A step that ends where the flux reaches zero has the
+current falling linearly to zero (∫i dt = i₀·h/2, ∫i² dt = i₀²·h/3, the torque by the
+trapezoid). The torque enters the mechanics as its mean over the mechanical step, the work
+∫T_e dθ as T̄_e·ω_h·h.
 
 Outputs: the mean torque is the time average; the torque's minimum, maximum and standard
 deviation are over the instantaneous torque at the ends of the mechanical steps; the RMS
@@ -143,9 +146,9 @@ def simpson_step(i_table, t_table, psi, i0, th_m, th1, u, r_s, h, inv_d_theta, i
 
     ψ₁ = ψ₀ + h·u − R·(h/6)·(i₀ + 4·i_m + i₁), with i_m the current at the middle, looked up at
     the Euler half step ψ₀ + (h/2)·(u − R·i₀): that flux's O(h²) error enters ψ₁ scaled by
-    (2/3)·R·h·∂i/∂ψ, about 3 % at 200 µs near the unaligned position and less where the
-    inductance is larger. i₁ = α₁ + β₁·ψ₁ within the current table's cell at (θ₁, ψ₁), so that
-    ψ₁ is solved exactly. The cell is found from an Euler
+    (2/3)·R·h·∂i/∂ψ, at 200 µs about 2 % at the unaligned position and up to 5–6 % aligned in
+    saturation (where the incremental inductance is least). i₁ = α₁ + β₁·ψ₁ within the current
+    table's cell at (θ₁, ψ₁), so that ψ₁ is solved exactly. The cell is found from an Euler
     predictor and, if ψ₁ ends in another, solved once more there. The middle's look-up does
     not wait for the end's (the two chains overlap). ``inv_d_theta`` (1/rad), ``inv_d_psi``
     (1/Wb), ``inv_d_i`` (1/A) and the last cells are the grids'; ``j``/``j_f``, ``kk``/``kk_f``
@@ -173,20 +176,30 @@ def simpson_step(i_table, t_table, psi, i0, th_m, th1, u, r_s, h, inv_d_theta, i
 
 @njit(cache=True, fastmath=FASTMATH)
 def crossing_fraction(i0, i_m, i1, thr):
-    """Where in a step (a fraction in (0, 1]) the current crosses ``thr`` (A): the root of the
-    parabola through the currents at the step's start ``i0``, middle ``i_m`` and end ``i1``
-    (A; i0 and i1 on either side of thr), or of the chord where the parabola gives none."""
+    """Where in a step (a fraction in (0, 1]) the current first crosses ``thr`` (A): the first
+    root in (0, 1] of the parabola through the currents at the step's start ``i0``, middle
+    ``i_m`` and end ``i1`` (A; i0 on one side of thr, i_m or i1 on the other), or where the
+    parabola has none, of the chord to the first of them past thr."""
     g = thr - i0
     d1 = i1 - i0
     b = 4.0 * (i_m - i0) - d1
     c = d1 - b  # i(s) = i0 + b·s + c·s², s the fraction of the step
     disc = b * b + 4.0 * c * g
+    first = 2.0
     if disc >= 0.0:
         den = b + math.copysign(math.sqrt(disc), b)
         if den != 0.0:
-            s = 2.0 * g / den
+            s = 2.0 * g / den  # the two roots, in the form that keeps their precision
             if 0.0 < s <= 1.0:
-                return s
+                first = s
+            if c != 0.0:
+                s = -den / (2.0 * c)
+                if 0.0 < s < first and s <= 1.0:
+                    first = s
+    if first <= 1.0:
+        return first
+    if (i_m - thr) * g < 0.0:  # i_m is past thr: the chord to the middle
+        return 0.5 * g / (i_m - i0)
     return g / d1
 
 
@@ -331,7 +344,7 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
             tau_r = r * t_row - t_blk0
             trace[r, TR_TIME] = time0 + r * t_row
             trace[r, TR_THETA] = phase_angle(theta, w_h, tau_r, period)
-            trace[r, TR_OMEGA] = omega_m
+            trace[r, TR_OMEGA] = w_h
             trace[r, TR_V] = v
             trace[r, TR_T_E] = 0.0
             for k in range(2 * q):
@@ -420,37 +433,48 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                     located = False
                     # a hysteresis crossing within the step: end the step there
                     thr = upper if mode == MODE_ON else lower
-                    crossed = ((mode == MODE_ON and i1u >= upper and i0 < upper)
-                               or (mode == MODE_CHOP and i1u <= lower and i0 > lower))
+                    on = mode == MODE_ON
+                    crossed = ((on and i0 < upper and (i1u >= upper or i_m >= upper))
+                               or (mode == MODE_CHOP and i0 > lower
+                                   and (i1u <= lower or i_m <= lower)))
                     if crossed:
+                        # the crossing's bracket: the step's start and the first of its middle
+                        # and end to be past the band's edge (an excursion past it within the
+                        # step counts)
+                        h_hi, i_hi = h, i1u
+                        if (i_m >= thr) == on:
+                            h_hi, i_hi = 0.5 * h, i_m
+                        h_lo, i_lo = 0.0, i0
                         h_c = h * crossing_fraction(i0, i_m, i1u, thr)
-                        th1 = phase_angle(th0, w_h, tau + h_c, period)
-                        th_m = phase_angle(th0, w_h, tau + 0.5 * h_c, period)
-                        psi_c, i_c, j, j_f, w_th, kk, kk_f, i_m, t_m = simpson_step(
-                            i_table, t_table, psi, i0, th_m, th1, u, r_s, h_c, inv_d_theta,
-                            inv_d_psi, inv_d_i, last_theta, last_psi, last_i, j, j_f, kk, kk_f)
-                        if abs(i_c - thr) > CROSSING_TOL and i_c != i0:
-                            # secant through the two points that bracket the crossing best
-                            if (i_c < thr) == (mode == MODE_ON):
-                                h_c = h_c + (h - h_c) * (thr - i_c) / (i1u - i_c)
-                            else:
-                                h_c = h_c * (thr - i0) / (i_c - i0)
+                        for _ in range(2):  # the located step, then one secant refinement
                             th1 = phase_angle(th0, w_h, tau + h_c, period)
                             th_m = phase_angle(th0, w_h, tau + 0.5 * h_c, period)
                             psi_c, i_c, j, j_f, w_th, kk, kk_f, i_m, t_m = simpson_step(
                                 i_table, t_table, psi, i0, th_m, th1, u, r_s, h_c,
                                 inv_d_theta, inv_d_psi, inv_d_i, last_theta, last_psi, last_i,
                                 j, j_f, kk, kk_f)
+                            if abs(i_c - thr) <= CROSSING_TOL:
+                                break
+                            if (i_c < thr) == on:
+                                h_lo, i_lo = h_c, i_c
+                            else:
+                                h_hi, i_hi = h_c, i_c
+                            if i_hi == i_lo:
+                                break
+                            h_c = h_lo + (h_hi - h_lo) * (thr - i_lo) / (i_hi - i_lo)
                         h_end = h_c
                         psi1 = psi_c
                         i1u = i_c
                         located = True
+                        # the converter switches if the step ends at the edge or past it;
+                        # short of it, the next step goes on to it
+                        crossed = abs(i_c - thr) <= CROSSING_TOL or (i_c >= thr) == on
                     if psi1 < 0.0:
                         # the flux ends at zero within the step: the diodes stop conducting
                         # (ψ taken as linear in τ, the current as falling linearly to zero)
                         h_end = h_end * psi / (psi - psi1)
                         q_i = 0.5 * i0 * h_end
-                        q_i2 = 0.5 * i0 * i0 * h_end
+                        q_i2 = i0 * i0 * h_end / 3.0
                         q_t = 0.5 * t0 * h_end
                         psi1 = 0.0
                         i1 = 0.0
@@ -467,6 +491,8 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
                         q_i = sixth * (i0 + 4.0 * i_m + i1)
                         q_i2 = sixth * (i0 * i0 + 4.0 * i_m * i_m + i1 * i1)
                         q_t = sixth * (t0 + 4.0 * t_m + t1)
+                        if i_m > i_peak:
+                            i_peak = i_m
                         if crossed:
                             mode = MODE_CHOP if mode == MODE_ON else MODE_ON
                     e_dc += u_link * q_i
