@@ -68,7 +68,7 @@ from .converter import (
     update_hysteresis,
     window_position,
 )
-from .drivetrain import advance_mechanics, shaft_torque
+from .drivetrain import advance_mechanics, mechanics_constants, shaft_torque
 from .layout import (
     C_F_LOAD,
     C_FAULTS,
@@ -78,32 +78,17 @@ from .layout import (
     C_OFFSET,
     C_THETA_OFF,
     C_THETA_ON,
-    P_AERO,
-    P_B_A,
-    P_B_M,
-    P_C_0,
-    P_C_1,
     P_CHOP_LEVEL,
-    P_D_SH,
     P_DT_MAX,
-    P_G,
-    P_GEAR,
     P_HALF_BAND,
-    P_J_M,
-    P_K_C,
-    P_K_M,
-    P_K_SH,
-    P_MASS,
     P_PERIOD,
     P_PHASES,
     P_R_S,
-    P_R_WHEEL,
     P_STROKE,
     P_U_DC,
     P_V_DIODES,
     P_V_FREE,
     P_V_ON,
-    P_V_WIND,
     TR_OMEGA,
     TR_PHASE,
     TR_T_E,
@@ -120,8 +105,8 @@ refinement: 0.1 mA, a fifteenth to a fiftieth of the fixed 2 µs step's overshoo
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def midpoint_sample(i_table, t_table, th, psi, inv_d_theta, inv_d_psi, inv_d_i, last_theta,
-                    last_psi, last_i):
+def phase_sample(i_table, t_table, th, psi, inv_d_theta, inv_d_psi, inv_d_i, last_theta,
+                 last_psi, last_i):
     """The current (A, clamped at 0) and torque (N·m) at the phase angle ``th`` (rad) and flux
     ``psi`` (Wb), looked up afresh (the grids' factors and last cells as for
     :func:`simpson_step`)."""
@@ -156,8 +141,8 @@ def simpson_step(i_table, t_table, psi, i0, th_m, th1, u, r_s, h, inv_d_theta, i
     i₁ before clamping (A), the angle cell and weight, the flux cell, and the current (A) and
     torque (N·m) at the middle."""
     drive = u - r_s * i0
-    i_m, t_m = midpoint_sample(i_table, t_table, th_m, psi + 0.5 * h * drive, inv_d_theta,
-                               inv_d_psi, inv_d_i, last_theta, last_psi, last_i)
+    i_m, t_m = phase_sample(i_table, t_table, th_m, psi + 0.5 * h * drive, inv_d_theta,
+                            inv_d_psi, inv_d_i, last_theta, last_psi, last_i)
     x_th = th1 * inv_d_theta
     j, j_f = grid_cell(x_th, j, j_f, last_theta)
     w_th = x_th - j_f
@@ -235,29 +220,15 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
     period = p[P_PERIOD]
     stroke = p[P_STROKE]
     r_s = p[P_R_S]
-    b_m = p[P_B_M]
     u_dc = p[P_U_DC]
     half_band = p[P_HALF_BAND]
     chop_level = p[P_CHOP_LEVEL]
-    gear = p[P_GEAR]
-    k_c = p[P_K_C]
-    k_sh = p[P_K_SH]
-    d_sh = p[P_D_SH]
-    mass = p[P_MASS]
-    r_wheel = p[P_R_WHEEL]
-    c_0 = p[P_C_0]
-    c_1 = p[P_C_1]
-    aero = p[P_AERO]
-    v_wind = p[P_V_WIND]
     v_on = p[P_V_ON]
     v_free = p[P_V_FREE]
     v_diodes = p[P_V_DIODES]
-    m_g = mass * p[P_G]
-    axle = p[P_B_A] / (r_wheel * r_wheel)
-    gear_over_r = gear / r_wheel
-    inv_r = 1.0 / r_wheel
-    inv_j = 1.0 / p[P_J_M]
-    inv_m_eff = 1.0 / (p[P_K_M] * mass)
+    mech = mechanics_constants(p)
+    m_g = mech[0]
+    b_m, k_sh, d_sh, gear_over_r, inv_j = mech[1], mech[2], mech[3], mech[6], mech[8]
 
     inv_d_theta = grid[0]
     inv_d_psi = grid[1]
@@ -286,17 +257,9 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
     for k in range(q):  # at the call's start, from the fluxes
         if psis[k] > 0.0:
             th0, _ = window_position(theta, k * stroke, win_start, period)
-            j, j_f = grid_cell(th0 * inv_d_theta, np.uint64(0), -1.0, last_theta)
-            w_th = th0 * inv_d_theta - j_f
-            kk, kk_f = grid_cell(psis[k] * inv_d_psi, np.uint64(0), -1.0, last_psi)
-            alpha, beta = current_affine(i_table, j, w_th, kk, kk_f, inv_d_psi)
-            i_carry[k] = max(alpha + beta * psis[k], 0.0)
-            x_i = i_carry[k] * inv_d_i
-            kt, kt_f = grid_cell(x_i, np.uint64(0), -1.0, last_i)
-            t_carry[k] = bilinear(t_table, j, w_th, kt, x_i - kt_f)
-            cells[k, 0] = j_f
-            cells[k, 1] = kk_f
-            cells[k, 2] = kt_f
+            i_carry[k], t_carry[k] = phase_sample(i_table, t_table, th0, psis[k], inv_d_theta,
+                                                  inv_d_psi, inv_d_i, last_theta, last_psi,
+                                                  last_i)
 
     span = n_sub * dt
     n_blk = 0
@@ -554,8 +517,7 @@ def _advance_event(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_e
         if hold:
             continue
         omega_m, twist, v, d_loss, d_grade = advance_mechanics(
-            t_bar, omega_m, twist, v, h_blk, f_grade, f_load, m_g, b_m, k_sh, d_sh, gear, k_c,
-            gear_over_r, inv_r, inv_j, inv_m_eff, axle, c_0, c_1, aero, v_wind)
+            t_bar, omega_m, twist, v, h_blk, f_grade, f_load, mech)
         e_loss += d_loss
         e_grade += d_grade
 

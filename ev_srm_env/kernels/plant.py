@@ -55,7 +55,7 @@ from .converter import (
     update_hysteresis,
     window_position,
 )
-from .drivetrain import advance_mechanics
+from .drivetrain import advance_mechanics, mechanics_constants
 from .event import advance_event
 from .layout import (
     C_F_LOAD,
@@ -66,34 +66,19 @@ from .layout import (
     C_OFFSET,
     C_THETA_OFF,
     C_THETA_ON,
-    P_AERO,
-    P_B_A,
-    P_B_M,
-    P_C_0,
-    P_C_1,
     P_CHOP_LEVEL,
-    P_D_SH,
-    P_G,
     P_G_FE,
-    P_GEAR,
     P_HALF_BAND,
     P_INTEGRATOR,
-    P_J_M,
-    P_K_C,
-    P_K_M,
-    P_K_SH,
-    P_MASS,
     P_MECH_EVERY,
     P_PERIOD,
     P_PHASES,
     P_R_S,
-    P_R_WHEEL,
     P_STROKE,
     P_U_DC,
     P_V_DIODES,
     P_V_FREE,
     P_V_ON,
-    P_V_WIND,
     TR_OMEGA,
     TR_PHASE,
     TR_T_E,
@@ -203,30 +188,14 @@ def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, 
     period = p[P_PERIOD]
     stroke = p[P_STROKE]
     r_s = p[P_R_S]
-    j_m = p[P_J_M]
-    b_m = p[P_B_M]
     u_dc = p[P_U_DC]
     half_band = p[P_HALF_BAND]
     chop_level = p[P_CHOP_LEVEL]
-    gear = p[P_GEAR]
-    k_c = p[P_K_C]
-    k_sh = p[P_K_SH]
-    d_sh = p[P_D_SH]
-    mass = p[P_MASS]
-    r_wheel = p[P_R_WHEEL]
-    c_0 = p[P_C_0]
-    c_1 = p[P_C_1]
-    aero = p[P_AERO]
-    v_wind = p[P_V_WIND]
-    m_g = mass * p[P_G]
+    mech = mechanics_constants(p)
+    m_g = mech[0]
     m_every = int(p[P_MECH_EVERY])
     losses = has_losses(p)
     # constant factors, hoisted: no division or sine inside the loop
-    axle = p[P_B_A] / (r_wheel * r_wheel)
-    gear_over_r = gear / r_wheel
-    inv_r = 1.0 / r_wheel
-    inv_j = 1.0 / j_m
-    inv_m_eff = 1.0 / (p[P_K_M] * mass)
     r_dt = r_s * dt
 
     inv_d_theta = grid[0]
@@ -406,8 +375,7 @@ def _advance(x, c, p, i_table, t_table, grid, n_sub, dt, y, trace, trace_every, 
         if hold:
             continue
         omega_m, twist, v, d_loss, d_grade = advance_mechanics(
-            t_bar, omega_m, twist, v, h_m, f_grade, f_load, m_g, b_m, k_sh, d_sh, gear, k_c,
-            gear_over_r, inv_r, inv_j, inv_m_eff, axle, c_0, c_1, aero, v_wind)
+            t_bar, omega_m, twist, v, h_m, f_grade, f_load, mech)
         e_loss += d_loss
         e_grade += d_grade
 
