@@ -3,6 +3,7 @@ ones (:mod:`agents.baselines`), the evaluation harness (:mod:`agents.evaluate`),
 callbacks (:mod:`agents.callbacks`) and the paper's experiments (:mod:`agents.paper`)."""
 
 from .baselines import (
+    FeedforwardPIPolicy,
     FeedforwardPPolicy,
     FixedAnglePolicy,
     LookupTablePolicy,
@@ -12,6 +13,6 @@ from .baselines import (
     TwoDofPolicy,
 )
 
-__all__ = ["FeedforwardPPolicy", "FixedAnglePolicy", "LookupTablePolicy",
+__all__ = ["FeedforwardPIPolicy", "FeedforwardPPolicy", "FixedAnglePolicy", "LookupTablePolicy",
            "PreviewLookupTablePolicy", "RippleCompensatedPolicy", "ShiftAdaptivePolicy",
            "TwoDofPolicy"]

@@ -312,12 +312,15 @@ TUNED: dict[str, dict[str, float]] = {
     "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
     "lut_ffp": {"omega_n": 25.0, "horizon": 0.03},
     "lut_2dof_rc": {"omega_n": 25.0},
-    "lut_2dof_sa": {"tau": 0.005, "kappa": 0.3, "t_min": 0.2}}
+    "lut_2dof_sa": {"tau": 0.005, "kappa": 0.3, "t_min": 0.2},
+    "lut_ffpi_sa": {"omega_n": 15.0, "zeta": 4.0}}
 """The settings of the stronger classical baselines, chosen on the validation split by
 ``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``; ``lut_2dof_rc``'s with
 ``--only lut_2dof_rc``, ``results/tuning_lut_2dof_rc/``: its feed-forward is ``lut_2dof``'s;
 ``lut_2dof_sa``'s with ``--only lut_2dof_sa``, ``results/tuning_lut_2dof_sa/``: its speed loop is
-``lut_2dof_rc``'s).
+``lut_2dof_rc``'s). ``lut_ffpi_sa``'s with ``--only lut_ffpi_sa``
+(``results/tuning_lut_ffpi_sa/``): its PI's ω_n and ζ, with ``lut_2dof``'s horizon and
+``lut_2dof_sa``'s shift detector.
 ``horizon`` (s) is the feed-forward's: the reference's slope is taken over it
 (:func:`ff_preview`)."""
 
@@ -532,14 +535,16 @@ class ShiftAdaptivePolicy(RippleCompensatedPolicy):
         return (actions[0] if np.ndim(observation) == 1 else actions), integral
 
 
-def ffp_gain(omega_n: float, params: PlantParams | None = None) -> float:
+def ffp_gain(omega_n: float, params: PlantParams | None = None, zeta: float = 1.0) -> float:
     """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
-    bandwidth ``omega_n`` (rad/s): 2·ω_n·J_eq·GR/r, with J_eq = J_m + k_m·m·(r/GR)² the inertia
-    (kg·m²) seen at the motor shaft (eqs 9–11) of ``params`` (the default preset if None)."""
+    bandwidth ``omega_n`` (rad/s): 2·ζ·ω_n·J_eq·GR/r (ζ = ``zeta``, 1 by default), with
+    J_eq = J_m + k_m·m·(r/GR)² the inertia (kg·m²) seen at the motor shaft (eqs 9–11) of
+    ``params`` (the default preset if None)."""
     omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
+    zeta = V.number("zeta", zeta, lo=0.0, lo_open=True)
     p = paper_1hp_8_6() if params is None else params
     gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
-    return round(2.0 * omega_n * (p.motor.j_m + p.load_inertia) * gr_r, 1)
+    return round(2.0 * zeta * omega_n * (p.motor.j_m + p.load_inertia) * gr_r, 1)
 
 
 FFP_KP = ffp_gain(TUNED["lut_ffp"]["omega_n"])
@@ -564,11 +569,13 @@ class FeedforwardPPolicy:
     """The env arguments of the tuned controller (an instance's hold its own ``torque_kp`` and
     ``preview_s``)."""
 
+    tuned_key = "lut_ffp"
+
     def __init__(self, env=None, omega_n: float | None = None, horizon: float | None = None):
-        tuned = TUNED["lut_ffp"]
+        tuned = TUNED[self.tuned_key]
         self.omega_n = float(tuned["omega_n"] if omega_n is None else omega_n)
         self.horizon = float(tuned["horizon"] if horizon is None else horizon)
-        self.env_kwargs = {**type(self).env_kwargs, "torque_kp": ffp_gain(self.omega_n),
+        self.env_kwargs = {**type(self).env_kwargs, **self._gains(),
                            "preview_s": ff_preview(self.horizon)}
         if env is None:
             return
@@ -577,7 +584,12 @@ class FeedforwardPPolicy:
         got = {k: getattr(base, names.get(k, k)) for k in self.env_kwargs}
         got["preview_s"] = tuple(got["preview_s"].tolist())
         if got != self.env_kwargs:
-            raise ValueError(f"FeedforwardPPolicy needs an env with {self.env_kwargs}, got {got}")
+            raise ValueError(f"{type(self).__name__} needs an env with {self.env_kwargs}, got "
+                             f"{got}")
+
+    def _gains(self) -> dict:
+        """The env's gains for :attr:`omega_n`."""
+        return {"torque_kp": ffp_gain(self.omega_n)}
 
     def reset(self) -> None:
         """Nothing to reset: the base is the env's."""
@@ -586,6 +598,52 @@ class FeedforwardPPolicy:
         """SB3's signature: a zero correction, shape (1,) or (n_envs, 1)."""
         obs = np.asarray(observation)
         return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32), state
+
+
+def ffpi_gain(omega_n: float, params: PlantParams | None = None) -> float:
+    """The integral gain (N·m per m) of :class:`FeedforwardPIPolicy` for the speed-loop bandwidth
+    ``omega_n`` (rad/s): ω_n²·J_eq·GR/r, the 2-DOF speed loop's K_i = ω_n²·J_eq (module
+    docstring, ζ = 1) in the env's vehicle-speed units, J_eq as in :func:`ffp_gain`."""
+    omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
+    p = paper_1hp_8_6() if params is None else params
+    gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
+    return round(omega_n ** 2 * (p.motor.j_m + p.load_inertia) * gr_r, 1)
+
+
+class FeedforwardPIPolicy(FeedforwardPPolicy):
+    """The torque interface's two-degree-of-freedom base alone: the env serves the nominal
+    model's feed-forward torque plus the PI speed loop K_p·e + K_i·∫e (e = v_ref − v, with the
+    anti-windup of :class:`TwoDofPolicy`; K_p = :func:`ffp_gain`, K_i = :func:`ffpi_gain` of
+    ω_n and the damping ζ), with the rollback supervision and the shift adaptation of
+    :class:`ShiftAdaptivePolicy`
+    (``EVSRMEnv(action_mode="torque", torque_feedforward=True, torque_kp=K_p, torque_ki=K_i,
+    torque_shift_adaptive=True)``), through the look-up table; the policy adds nothing. It is
+    ``lut_2dof_sa`` without the ripple compensation, computed in the env (from the true state
+    rather than the float32 observation), and the point a residual agent in that env starts
+    from. ``omega_n`` and ``zeta`` default to :data:`TUNED`'s (ω_n = 15 rad/s, ζ = 4: K_p as
+    ``lut_ffp`` at 60 rad/s, the PI's zero at 1.9 rad/s), the feed-forward's ``horizon`` to
+    ``lut_2dof``'s."""
+
+    env_kwargs = {**FeedforwardPPolicy.env_kwargs,
+                  "torque_kp": ffp_gain(TUNED["lut_ffpi_sa"]["omega_n"],
+                                        zeta=TUNED["lut_ffpi_sa"]["zeta"]),
+                  "torque_ki": ffpi_gain(TUNED["lut_ffpi_sa"]["omega_n"]),
+                  "torque_shift_adaptive": True,
+                  "preview_s": ff_preview(TUNED["lut_2dof"]["horizon"])}
+    """The env arguments of the controller (an instance's hold its own gains and horizon)."""
+    tuned_key = "lut_ffpi_sa"
+
+    def __init__(self, env=None, omega_n: float | None = None, horizon: float | None = None,
+                 zeta: float | None = None):
+        tuned = TUNED[self.tuned_key]
+        self.zeta = V.number("zeta", tuned["zeta"] if zeta is None else zeta, lo=0.0,
+                             lo_open=True)
+        super().__init__(env, omega_n, TUNED["lut_2dof"]["horizon"] if horizon is None
+                         else horizon)
+
+    def _gains(self) -> dict:
+        return {"torque_kp": ffp_gain(self.omega_n, zeta=self.zeta),
+                "torque_ki": ffpi_gain(self.omega_n)}
 
 
 class Baseline(Protocol):
@@ -602,24 +660,25 @@ BASELINES: dict[str, Baseline] = {
     "fixed": FixedAnglePolicy, "lut": LookupTablePolicy,
     "lut_preview": PreviewLookupTablePolicy, "lut_2dof": TwoDofPolicy,
     "lut_ffp": FeedforwardPPolicy, "lut_2dof_rc": RippleCompensatedPolicy,
-    "lut_2dof_sa": ShiftAdaptivePolicy}
+    "lut_2dof_sa": ShiftAdaptivePolicy, "lut_ffpi_sa": FeedforwardPIPolicy}
 """The controllers by name: the paper's normal (fixed-angle) and proposed (look-up table), and
 the stronger classical baselines built on the latter (preview; feed-forward + PI;
 feed-forward + P in the env's torque interface; the 2-DOF one with the torque ripple
 compensated from the rotor angle; that one with an angle shift detected and served through the
-other window)."""
+other window; feed-forward + PI with that detection in the env's torque interface)."""
 
 
 def make_baseline(name: str, env=None, **setting):
     """The baseline ``name`` of :data:`BASELINES` with ``setting`` (e.g. ``omega_n=40``) for the
-    harness. ``lut_ffp``'s gain is an env argument, so it is made without an env (the harness
-    makes one from its :attr:`~FeedforwardPPolicy.env_kwargs`); the others read ``env`` (by
+    harness. ``lut_ffp``'s and ``lut_ffpi_sa``'s gains are env arguments, so they are made
+    without an env (the harness makes one from their :attr:`~FeedforwardPPolicy.env_kwargs`);
+    the others read ``env`` (by
     default, or when its preview times are not the ``lut_2dof`` setting's, the one
     :func:`agents.evaluate.make_env` makes for ``name``)."""
     if name not in BASELINES:
         raise ValueError(f"unknown baseline {name!r}; use one of {sorted(BASELINES)}")
-    if name == "lut_ffp":
-        return FeedforwardPPolicy(None, **setting)
+    if name in ("lut_ffp", "lut_ffpi_sa"):
+        return BASELINES[name](None, **setting)
     needs: dict[str, Any] = {}
     if name in ("lut_2dof", "lut_2dof_rc", "lut_2dof_sa"):  # the feed-forward's horizon
         horizon = setting.get("horizon", TUNED["lut_2dof"]["horizon"])
@@ -633,7 +692,8 @@ def make_baseline(name: str, env=None, **setting):
     return BASELINES[name](env, **setting)
 
 
-CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp", "lut_2dof_rc", "lut_2dof_sa")
+CLASSICAL = ("fixed", "lut", "lut_preview", "lut_2dof", "lut_ffp", "lut_2dof_rc", "lut_2dof_sa",
+             "lut_ffpi_sa")
 """The classical controllers an agent is compared with (the best per scenario, by speed RMSE).
 The paper's fixed-angle controller is far behind on the cycles but was the best of the others
 on the random test profiles: under an angle shift its short window [1°, 16°) brakes far less

@@ -120,9 +120,12 @@ class EVSRMEnv(gym.Env):
     :meth:`torque_to_action` converts N·m to the action. With ``torque_feedforward=True`` the
     command is T* = action·T_max + T_ff, T_ff the nominal model's feed-forward torque along the
     reference (``t_ff`` of *Observation Space*, at the step's start), and ``torque_kp`` K_p
-    (N·m per m/s, 0 by default) adds K_p·(v_ref − v): the action then corrects this base, a
-    model-based proportional speed controller, which a zero action leaves to drive (a residual
-    action structure; with both off, the action is the whole command). The base is clipped to
+    (N·m per m/s, 0 by default) adds K_p·(v_ref − v), and ``torque_ki`` K_i (N·m per m, 0 by
+    default) an integral of K_i·(v_ref − v) with anti-windup (frozen while the base saturates
+    in the error's direction, clamped to the tables' reach less T_ff;
+    :func:`~ev_srm_env.kernels.control.serve_torque_action`): the action then corrects this
+    base, a model-based two-degree-of-freedom speed controller, which a zero action leaves to
+    drive (a residual action structure; with all off, the action is the whole command). The base is clipped to
     the tables' reach at the present speed, and a correction spans ±2·T_max
     (:attr:`t_cmd_max` doubles), so that it can always reverse the base, or
     ±``torque_correction`` N·m if given (a finer action, of less authority). Like the classical
@@ -247,7 +250,7 @@ class EVSRMEnv(gym.Env):
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
     control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
     random_drive=0.0, torque_correction=None, torque_shift_adaptive=False,
-    render_mode=None)``.
+    render_mode=None, torque_ki=0.0)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
@@ -271,7 +274,8 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
-    * Options without a new id (no default changed): the ``fault`` randomisation and scenario
+    * Options without a new id (no default changed): ``torque_ki``, the torque mode base's
+      integral action; the ``fault`` randomisation and scenario
       phase faults, ``info["phase_faults"]``, ``info["e_device"]`` and ``info["e_iron"]``
       (:class:`~ev_srm_env.params.LossParams`), and plants with pole arcs
       (``MotorParams.beta_s``, ``beta_r``). Control tables saved before carry a shorter
@@ -300,7 +304,8 @@ class EVSRMEnv(gym.Env):
                  control_tables: ControlTables | None = None, obs_version: int = 0,
                  torque_feedforward: bool = False, torque_kp: float = 0.0,
                  random_drive: float = 0.0, torque_correction: float | None = None,
-                 torque_shift_adaptive: bool = False, render_mode: str | None = None):
+                 torque_shift_adaptive: bool = False, render_mode: str | None = None,
+                 torque_ki: float = 0.0):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
@@ -366,11 +371,14 @@ class EVSRMEnv(gym.Env):
         self.torque_kp = V.number("torque_kp", torque_kp, lo=0.0, hi=1e3, unit="N·m per m/s")
         if torque_kp and action_mode != "torque":
             raise ValueError("torque_kp applies to action_mode='torque' only")
+        self.torque_ki = V.number("torque_ki", torque_ki, lo=0.0, hi=1e5, unit="N·m per m")
+        if torque_ki and action_mode != "torque":
+            raise ValueError("torque_ki applies to action_mode='torque' only")
         self.torque_correction = (None if torque_correction is None else V.number(
             "torque_correction", torque_correction, lo=0.0, hi=1e3, lo_open=True, unit="N·m"))
-        if torque_correction is not None and not (self.torque_feedforward or self.torque_kp):
+        if torque_correction is not None and not self._has_base():
             raise ValueError("torque_correction is the range of a correction of a base: it needs "
-                             "torque_feedforward=True or torque_kp > 0")
+                             "torque_feedforward=True, torque_kp > 0 or torque_ki > 0")
         self.torque_shift_adaptive = V.flag("torque_shift_adaptive", torque_shift_adaptive)
         if torque_shift_adaptive and not (action_mode == "torque" and braking):
             raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
@@ -413,6 +421,10 @@ class EVSRMEnv(gym.Env):
         self._stepped = False
         self._ended = False  # the episode terminated or truncated: reset() next
 
+    def _has_base(self) -> bool:
+        """Whether the torque mode's command has a base for the action to correct."""
+        return bool(self.torque_feedforward or self.torque_kp or self.torque_ki)
+
     def _init_servo(self, tables: ControlTables | None) -> None:
         """The torque mode's servo tables: the look-up table of ``tables`` (default: the
         shipped ones), checked against this plant, θ_off and θ_on range."""
@@ -431,7 +443,7 @@ class EVSRMEnv(gym.Env):
         self.t_cmd_max = float(np.max(tables.lut.torque))
         if self.torque_correction is not None:
             self.t_cmd_max = self.torque_correction
-        elif self.torque_feedforward or self.torque_kp:  # a correction can reverse the base
+        elif self._has_base():  # a correction can reverse the base
             self.t_cmd_max *= 2.0
 
     def torque_to_action(self, t_cmd) -> np.ndarray:
@@ -481,6 +493,7 @@ class EVSRMEnv(gym.Env):
         k[L.K_FF_PREVIEW] = float(self.preview[0])
         k[L.K_TORQUE_FF] = 1.0 if self.torque_feedforward else 0.0
         k[L.K_TORQUE_KP] = self.torque_kp
+        k[L.K_TORQUE_KI] = self.torque_ki
         if self.torque_shift_adaptive:
             k[L.K_SA_ALPHA] = 1.0 - math.exp(-self.control_dt / SHIFT_ADAPTATION["tau"])
             k[L.K_SA_KAPPA] = SHIFT_ADAPTATION["kappa"]

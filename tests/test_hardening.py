@@ -52,6 +52,7 @@ SHORT = R.from_arrays([0.0, 0.05, 0.1], [0.0, 0.3, 0.3], name="short")  # 20 ste
     (dict(obs_version="1"), TypeError, "obs_version"),
     (dict(torque_feedforward="yes", **TORQUE), TypeError, "torque_feedforward"),
     (dict(torque_kp="1", **TORQUE), TypeError, "torque_kp"),
+    (dict(torque_ki="1", **TORQUE), TypeError, "torque_ki"),
     (dict(random_drive=0.5j), TypeError, "random_drive"),
     (dict(params="paper_1hp_8_6"), TypeError, "params"),
     (dict(tables=np.zeros(3)), TypeError, "tables"),

@@ -357,6 +357,88 @@ def test_the_feed_forward_p_controller_is_the_torque_interfaces_base(params, tab
         FeedforwardPPolicy(EVSRMEnv(params=params, tables=tables, **TORQUE))
 
 
+@pytest.mark.slow
+def test_the_integral_term_makes_the_base_the_2dof_speed_loop():
+    """With ``torque_ki`` the base is :class:`TwoDofPolicy`'s speed loop (feed-forward + PI,
+    its anti-windup) in the env's units, K_p·r/GR and K_i·r/GR: a zero correction drives ECE-15
+    as the policy does from outside, to the float32 observation's resolution."""
+    kw = dict(scenario="ece15", theta_off_deg=25.0, preview_s=(0.01, 0.2, 0.3), **TORQUE)
+    outside = gym.make("EVSRM-v1", **kw)
+    policy = TwoDofPolicy(outside, omega_n=25.0, preview=0.0, k_ff=1.0, horizon=0.01)
+    p = outside.unwrapped.base_params
+    j_gr_r = (p.motor.j_m + p.load_inertia) * p.drivetrain.gear_ratio / p.vehicle.r_wheel
+    inside = gym.make("EVSRM-v1", torque_feedforward=True, torque_kp=2 * 25.0 * j_gr_r,
+                      torque_ki=25.0 ** 2 * j_gr_r, **kw)
+    plain = gym.make("EVSRM-v1", torque_feedforward=True, torque_kp=2 * 25.0 * j_gr_r, **kw)
+    obs, _ = outside.reset(seed=0)
+    inside.reset(seed=0)
+    plain.reset(seed=0)
+    v_out, v_in, v_p, v_ref = [], [], [], []
+    done = False
+    while not done:
+        obs, _, term, trunc, info = outside.step(policy.predict(obs)[0])
+        v_out.append(info["v"])
+        v_ref.append(info["v_ref"])
+        v_in.append(inside.step(np.zeros(1, np.float32))[4]["v"])
+        v_p.append(plain.step(np.zeros(1, np.float32))[4]["v"])
+        done = term or trunc
+    v_out, v_in, v_p, v_ref = map(np.asarray, (v_out, v_in, v_p, v_ref))
+    assert np.abs(v_in - v_out).max() < 2e-4
+    rmse = [float(np.sqrt(np.mean((v - v_ref) ** 2))) for v in (v_out, v_in, v_p)]
+    assert rmse[1] == pytest.approx(rmse[0], rel=0.01)
+    assert np.abs(v_p - v_in).max() > 10 * np.abs(v_in - v_out).max()  # the integral acts
+
+
+def test_the_integral_term_does_not_wind_up_while_the_base_saturates(params, tables):
+    """A 0.6 m/s step saturates the base for the first periods: its integrator stays at 0
+    there (frozen), and is never beyond the tables' reach less the feed-forward."""
+    from ev_srm_env.kernels import layout as L
+
+    env = EVSRMEnv(scenario=from_arrays([0, 1.0], [0.6, 0.6]), params=params, tables=tables,
+                   torque_kp=47.2, torque_ki=590.1, **TORQUE)
+    env.reset(seed=0)
+    integral = []
+    for _ in range(150):
+        error = 0.6 - env.plant.state[L.X_V]
+        env.step([0.0])
+        integral.append((error, env._ep[L.E_BASE_INT]))
+    top = float(np.max(load_control_tables().lut.torque))  # the reach at any speed
+    saturated = [i for e, i in integral if 47.2 * e > top]
+    assert len(saturated) >= 5 and all(i == 0.0 for i in saturated)
+    assert all(abs(i) <= top + 1e-9 for _, i in integral)
+    assert any(i != 0.0 for _, i in integral)  # it integrates once out of saturation
+    with pytest.raises(ValueError, match="torque_ki"):
+        EVSRMEnv(params=params, tables=tables, torque_ki=5.0)
+    with pytest.raises(ValueError, match="torque_ki"):
+        EVSRMEnv(params=params, tables=tables, torque_ki=-1.0, **TORQUE)
+    assert EVSRMEnv(params=params, tables=tables, torque_ki=5.0, torque_correction=0.5,
+                    **TORQUE).t_cmd_max == 0.5  # an integral alone is a base to correct
+
+
+def test_the_feed_forward_pi_controller_is_the_torque_interfaces_pi_base(params, tables):
+    from agents.baselines import (CLASSICAL, TUNED, FeedforwardPIPolicy, ffp_gain, ffpi_gain,
+                                  make_baseline)
+
+    gr_r = params.drivetrain.gear_ratio / params.vehicle.r_wheel
+    j_eq = params.motor.j_m + params.vehicle.k_m * params.vehicle.mass / gr_r ** 2
+    assert ffpi_gain(25.0) == pytest.approx(25.0 ** 2 * j_eq * gr_r, rel=1e-3)
+    kw = FeedforwardPIPolicy.env_kwargs
+    omega_n, zeta = TUNED["lut_ffpi_sa"]["omega_n"], TUNED["lut_ffpi_sa"]["zeta"]
+    assert kw["torque_kp"] == ffp_gain(omega_n, zeta=zeta) == pytest.approx(
+        2 * zeta * omega_n * j_eq * gr_r, abs=0.05)
+    assert kw["torque_ki"] == ffpi_gain(omega_n)
+    assert kw["torque_shift_adaptive"] and "lut_ffpi_sa" in CLASSICAL
+    assert make_baseline("lut_ffpi_sa", omega_n=40.0).env_kwargs["torque_ki"] == ffpi_gain(40.0)
+    env = EVSRMEnv(params=params, tables=tables, **kw)
+    with pytest.raises(ValueError, match="FeedforwardPIPolicy needs an env"):
+        FeedforwardPIPolicy(env, omega_n=40.0)
+    without = {**kw, "torque_ki": 0.0}
+    with pytest.raises(ValueError, match="FeedforwardPIPolicy needs an env"):
+        FeedforwardPIPolicy(EVSRMEnv(params=params, tables=tables, **without))
+    action, _ = FeedforwardPIPolicy(env).predict(np.zeros((2, 15)))
+    assert action.shape == (2, 1) and not action.any()
+
+
 def test_torque_correction_sets_the_corrections_range(params, tables):
     base = {"action_mode": "torque", "braking": True, "torque_feedforward": True,
             "torque_kp": 47.2, "theta_off_deg": 25.0}

@@ -5,8 +5,8 @@
 
 Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
 ``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon), ``lut_ffp`` (ω_n,
-which sets its K_p, and the horizon), ``lut_2dof_rc`` (ω_n) and ``lut_2dof_sa`` (its shift
-detector; ``--only`` picks some) through
+which sets its K_p, and the horizon), ``lut_2dof_rc`` (ω_n), ``lut_2dof_sa`` (its shift
+detector) and ``lut_ffpi_sa`` (ω_n and ζ; ``--only`` picks some) through
 the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
 look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
 the validation scenarios; a setting that spends more copper than the LUT on average, or faults
@@ -41,6 +41,7 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
     "lut_2dof_rc": {"omega_n": (25.0, 30.0, 40.0, 60.0)},
     "lut_2dof_sa": {"tau": (0.005, 0.01, 0.02, 0.05), "kappa": (0.1, 0.3, 0.6),
                     "t_min": (0.1, 0.2, 0.4)},
+    "lut_ffpi_sa": {"omega_n": (10.0, 15.0, 20.0, 25.0, 40.0), "zeta": (1.0, 2.4, 4.0, 6.0)},
 }
 """The settings tried per controller (``horizon``: the feed-forward's, s; see
 :func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent.
@@ -48,7 +49,10 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
 the compensation leaves less error for the loop, so the best bandwidth may move.
 ``lut_2dof_sa`` keeps ``lut_2dof_rc``'s speed loop and tries its shift detector: the estimate's
 forgetting time ``tau`` (s), the gain ``kappa`` below −1 × which it turns and the least command
-``t_min`` (N·m) it judges."""
+``t_min`` (N·m) it judges. ``lut_ffpi_sa`` (the agent's base: feed-forward + PI with that
+detector, in the env) keeps ``lut_2dof``'s horizon and ``lut_2dof_sa``'s detector and tries its
+PI's ω_n and damping ζ (K_p = 2ζω_n·J, K_i = ω_n²·J: a larger ζ moves the PI's zero, ω_n/(2ζ),
+below its bandwidth)."""
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:

@@ -29,6 +29,7 @@ from .layout import (
     C_OFFSET,
     C_THETA_OFF,
     C_THETA_ON,
+    E_BASE_INT,
     E_DISTANCE,
     E_ERR_INT,
     E_MAX_STEPS,
@@ -75,6 +76,7 @@ from .layout import (
     K_T_SCALE,
     K_TORQUE,
     K_TORQUE_FF,
+    K_TORQUE_KI,
     K_TORQUE_KP,
     K_V_SCALE,
     K_W_ACTION_SQ,
@@ -260,19 +262,27 @@ def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
 def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     """Serve the torque mode's action ``a`` (normalised, within [−1, 1]) at state ``x``, last
     outputs ``y``, schedule row ``step`` (the step's start) and episode variables ``ep``: the
-    command a·``k[K_T_CMD_MAX]`` plus the base (the nominal :func:`feedforward_torque` with
-    ``k[K_TORQUE_FF]``, and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop), the base
-    clipped to the tables' reach and 0 while the last period's torque drives the vehicle
-    backwards against a forward reference (rollback supervision). Writes ``phys`` as
-    :func:`serve_torque`, θ_off included.
+    command a·``k[K_T_CMD_MAX]`` plus the base, a two-degree-of-freedom speed controller with
+    the vehicle-speed error e = v_ref − v (m/s):
+
+        base = T_ff + K_p·e + I,   I ← clip(I + K_i·T_s·e, bottom − T_ff, top − T_ff)
+
+    T_ff the nominal :func:`feedforward_torque` with ``k[K_TORQUE_FF]``, K_p = ``k[K_TORQUE_KP]``
+    (N·m per m/s), K_i = ``k[K_TORQUE_KI]`` (N·m per m, the integrator ``ep[E_BASE_INT]``),
+    T_s = ``k[K_CONTROL_DT]`` and [bottom, top] the tables' reach at the present motor speed. The
+    integrator is frozen while K_p·e + I + T_ff saturates in the error's direction (anti-windup,
+    as :class:`agents.baselines.TwoDofPolicy`'s speed loop, whose gains in motor units are
+    K_p·r/GR and K_i·r/GR). The base is clipped to the reach, and is 0 with the integrator held
+    while the last period's torque drives the vehicle backwards against a forward reference
+    (rollback supervision). Writes ``phys`` as :func:`serve_torque`, θ_off included.
 
     With the shift adaptation on (``k[K_SA_ALPHA]`` > 0) the sign of the torque gain is
     estimated from the last period's delivered torque and wanted torque (``ep[E_SA_*]``,
     updated): g ← (1 − α)·g + α·T_last·T_e, q ← (1 − α)·q + α·T_last²; when g < −κ·q with
     q > t_min², the window turns (or turns back) and the estimate restarts. While turned, the
-    base is clipped to the tables' reach mirrored, and −(base + correction) is served: a
-    forward torque through the braking window, as :class:`agents.baselines.ShiftAdaptivePolicy`
-    does."""
+    reach (and the anti-windup's limits) is the tables' mirrored, and −(base + correction) is
+    served: a forward torque through the braking window, as
+    :class:`agents.baselines.ShiftAdaptivePolicy` does."""
     turned = False
     if k[K_SA_ALPHA] > 0.0:
         alpha = k[K_SA_ALPHA]
@@ -283,18 +293,29 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
             ep[E_SA_G] = 0.0
             ep[E_SA_Q] = 0.0
         turned = ep[E_SA_TURNED] > 0.0
-    base = 0.0
-    if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
-        base = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
-                                  sched[step, S_GRADE], sched[step, S_F_LOAD])
-    base += k[K_TORQUE_KP] * (sched[step, S_V_REF] - x[X_V])  # and a proportional loop
-    if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
-            and y[Y_T_MEAN] < 0.0):
-        base = 0.0  # driven backwards by the last period's torque: the base supervises
     braking = k[K_BRAKING] > 0.0
     bottom, top = servo_limits(servo, axes, x[X_OMEGA], braking)
     if turned:  # what the other window can be asked for, as a torque wanted
         bottom, top = -top, -bottom
+    ff = 0.0
+    if k[K_TORQUE_FF] > 0.0:  # the action corrects the model's torque
+        ff = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
+                                sched[step, S_GRADE], sched[step, S_F_LOAD])
+    error = sched[step, S_V_REF] - x[X_V]
+    base = ff + k[K_TORQUE_KP] * error  # and a proportional loop
+    if k[K_TORQUE_KI] > 0.0:  # and an integral one, with anti-windup
+        integral = ep[E_BASE_INT]
+        raw = base + integral
+        rollback = (x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
+                    and y[Y_T_MEAN] < 0.0)
+        if not (rollback or (raw > top and error > 0.0) or (raw < bottom and error < 0.0)):
+            integral += k[K_TORQUE_KI] * k[K_CONTROL_DT] * error
+        integral = min(max(integral, bottom - ff), top - ff)
+        ep[E_BASE_INT] = integral
+        base += integral
+    if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
+            and y[Y_T_MEAN] < 0.0):
+        base = 0.0  # driven backwards by the last period's torque: the base supervises
     if base != 0.0:  # within reach, so that a full correction can always reverse it
         base = min(max(base, bottom), top)
     wanted = base + a * k[K_T_CMD_MAX]
@@ -343,10 +364,10 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
 
     ``action`` (K_N_ACT,) normalised, finite (the caller checks), clipped here to [−1, 1]. In
     the torque mode (``k[K_TORQUE]``) it is one torque command, ``action·k[K_T_CMD_MAX]`` N·m
-    (plus a base: the nominal :func:`feedforward_torque` at the step's start with
-    ``k[K_TORQUE_FF]`` and ``k[K_TORQUE_KP]``·(v_ref − v), a proportional speed loop, clipped
-    to the tables' reach, and 0 while the last period's torque drives the vehicle backwards
-    against a forward reference),
+    (plus a base, :func:`serve_torque_action`'s: the nominal :func:`feedforward_torque` at the
+    step's start with ``k[K_TORQUE_FF]``, ``k[K_TORQUE_KP]``·(v_ref − v) and the integral of
+    ``k[K_TORQUE_KI]``·(v_ref − v), clipped to the tables' reach, and 0 while the last period's
+    torque drives the vehicle backwards against a forward reference),
     served by the tables ``servo`` and ``axes`` (:func:`serve_torque`; unused otherwise).
     ``phys`` receives θ_on, θ_off (deg), i_ref (A) and the torque command (N·m); ``x``, ``c``,
     ``p``, the tables, ``grid``,

@@ -159,7 +159,8 @@ K_W_ERROR_LOG = 37  # reward weight of ln(1 + |v_ref − v|/ERROR_LOG_SCALE)
 K_SA_ALPHA = 38   # the torque mode's shift adaptation: forgetting factor α (0: off)
 K_SA_KAPPA = 39   # it turns when the estimated torque gain is below −κ …
 K_SA_T_MIN = 40   # … on commands whose filtered square exceeds t_min² (t_min in N·m)
-N_CONTROL = 41
+K_TORQUE_KI = 41  # the torque mode adds an integral of K_i·(v_ref − v) too (N·m per m)
+N_CONTROL = 42
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
@@ -171,7 +172,8 @@ E_SA_G = 5        # shift adaptation: filtered product of the wanted and deliver
 E_SA_Q = 6        # filtered square of the wanted torque (N·m²)
 E_SA_LAST = 7     # the torque wanted of the last period (N·m)
 E_SA_TURNED = 8   # 1 while the base serves through the other window
-N_EPISODE = 9
+E_BASE_INT = 9    # the torque mode base's integrator Σ K_i·T_s·(v_ref − v), anti-windup (N·m)
+N_EPISODE = 10
 
 # Schedule columns (one row per control step): reference, three previews, disturbances
 S_V_REF = 0
