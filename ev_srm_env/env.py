@@ -125,8 +125,8 @@ class EVSRMEnv(gym.Env):
     in the error's direction, clamped to the tables' reach less T_ff;
     :func:`~ev_srm_env.kernels.control.serve_torque_action`): the action then corrects this
     base, a model-based two-degree-of-freedom speed controller, which a zero action leaves to
-    drive (a residual action structure; with all off, the action is the whole command). The base is clipped to
-    the tables' reach at the present speed, and a correction spans ±2·T_max
+    drive (a residual action structure; with all off, the action is the whole command). The
+    base is clipped to the tables' reach at the present speed, and a correction spans ±2·T_max
     (:attr:`t_cmd_max` doubles), so that it can always reverse the base, or
     ±``torque_correction`` N·m if given (a finer action, of less authority). Like the classical
     controllers, the base commands nothing while the vehicle rolls backwards (v < −1 cm/s)

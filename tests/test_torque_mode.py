@@ -416,8 +416,14 @@ def test_the_integral_term_does_not_wind_up_while_the_base_saturates(params, tab
 
 
 def test_the_feed_forward_pi_controller_is_the_torque_interfaces_pi_base(params, tables):
-    from agents.baselines import (CLASSICAL, TUNED, FeedforwardPIPolicy, ffp_gain, ffpi_gain,
-                                  make_baseline)
+    from agents.baselines import (
+        CLASSICAL,
+        TUNED,
+        FeedforwardPIPolicy,
+        ffp_gain,
+        ffpi_gain,
+        make_baseline,
+    )
 
     gr_r = params.drivetrain.gear_ratio / params.vehicle.r_wheel
     j_eq = params.motor.j_m + params.vehicle.k_m * params.vehicle.mass / gr_r ** 2
