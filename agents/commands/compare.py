@@ -8,8 +8,9 @@ split (part of ``scripts/demo.sh``; ``ev-srm-compare`` is ``python scripts/compa
 
 Runs the paper's two controllers (``fixed``, ``lut``), the five stronger classical ones
 (``lut_preview``, ``lut_2dof``, ``lut_ffp``, tuned on the validation split, ``lut_2dof_rc``,
-the 2-DOF one with the torque ripple compensated, and ``lut_2dof_sa``, that one detecting an
-angle shift and serving through the other window) and the agent
+the 2-DOF one with the torque ripple compensated, ``lut_2dof_sa``, that one detecting an
+angle shift and serving through the other window, and ``lut_ffpi_sa``, feed-forward + PI with
+that detection in the env's torque interface: the agent's base) and the agent
 (``--agent``, the shipped one by default; repeat it to compare several) through one harness on
 every episode of the split (:mod:`ev_srm_env.splits`; the test split by default, which nothing
 was tuned on). Per scenario the reference is the classical controller with the least speed RMSE,
@@ -18,8 +19,8 @@ loss, and no fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent
 ``.csv`` (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto``
 also ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the
 classical controllers over their preview weight (``lut_preview``) and speed-loop bandwidth
-(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), the paper's two controllers, ``lut_2dof_sa`` at its
-tuned setting and the agents.
+(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), ``lut_ffpi_sa`` over its PI's damping ζ (at its
+tuned ω_n), the paper's two controllers, ``lut_2dof_sa`` at its tuned setting and the agents.
 """
 
 from __future__ import annotations
@@ -41,13 +42,15 @@ LABELS = {"fixed": "normal controller (paper)", "lut": "proposed controller, LUT
           "lut_preview": "LUT with preview", "lut_2dof": "LUT with feed-forward (2-DOF)",
           "lut_ffp": "feed-forward + P, torque interface",
           "lut_2dof_rc": "2-DOF with ripple compensation",
-          "lut_2dof_sa": "2-DOF, ripple compensation, shift-adaptive"}
+          "lut_2dof_sa": "2-DOF, ripple compensation, shift-adaptive",
+          "lut_ffpi_sa": "feed-forward + PI, shift-adaptive, torque interface"}
 GOAL_RMSE = 0.75
 """The goal: the agent's speed RMSE at most this fraction of the best classical controller's."""
 PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
           "lut_2dof": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0)),
           "lut_ffp": ("omega_n", (15.0, 25.0, 40.0, 60.0, 100.0)),
-          "lut_2dof_rc": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0))}
+          "lut_2dof_rc": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0)),
+          "lut_ffpi_sa": ("zeta", (1.0, 2.4, 4.0, 6.0))}
 """The settings the Pareto figure sweeps (the others at their tuned values)."""
 
 
@@ -125,7 +128,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
                                                                          // 2), 7))
     for ax, scenario in zip(axes.ravel(), scenarios, strict=False):
         for name, style in (("lut_preview", "o-"), ("lut_2dof", "s-"), ("lut_ffp", "D-"),
-                            ("lut_2dof_rc", "v-")):
+                            ("lut_2dof_rc", "v-"), ("lut_ffpi_sa", "X-")):
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")

@@ -302,20 +302,19 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
         ff = feedforward_torque(k, 1.0, sched[step, S_V_REF], sched[step, S_PREVIEW],
                                 sched[step, S_GRADE], sched[step, S_F_LOAD])
     error = sched[step, S_V_REF] - x[X_V]
+    # driven backwards against a forward reference by the last period's torque
+    rollback = x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0 and y[Y_T_MEAN] < 0.0
     base = ff + k[K_TORQUE_KP] * error  # and a proportional loop
     if k[K_TORQUE_KI] > 0.0:  # and an integral one, with anti-windup
         integral = ep[E_BASE_INT]
         raw = base + integral
-        rollback = (x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
-                    and y[Y_T_MEAN] < 0.0)
         if not (rollback or (raw > top and error > 0.0) or (raw < bottom and error < 0.0)):
             integral += k[K_TORQUE_KI] * k[K_CONTROL_DT] * error
         integral = min(max(integral, bottom - ff), top - ff)
         ep[E_BASE_INT] = integral
         base += integral
-    if (base != 0.0 and x[X_V] < -ROLLBACK_SPEED and sched[step, S_V_REF] >= 0.0
-            and y[Y_T_MEAN] < 0.0):
-        base = 0.0  # driven backwards by the last period's torque: the base supervises
+    if base != 0.0 and rollback:
+        base = 0.0  # the base supervises: it commands nothing
     if base != 0.0:  # within reach, so that a full correction can always reverse it
         base = min(max(base, bottom), top)
     wanted = base + a * k[K_T_CMD_MAX]
