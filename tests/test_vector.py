@@ -28,7 +28,7 @@ def _actions(n, steps, n_act=2):
                                     dict(KWARGS, braking=True, action_mode="torque",
                                          obs_version=2, reward_weights={"error_log": 0.1}),
                                     dict(KWARGS, braking=True, action_mode="torque",
-                                         torque_kp=113.3, torque_ki=1416.4,
+                                         torque_kp=113.3, torque_ki=212.4,
                                          torque_shift_adaptive=True,
                                          episode_s=3.0, randomize=KWARGS["randomize"]
                                          + ("shift",)),
