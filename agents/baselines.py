@@ -123,9 +123,9 @@ class _SpeedPIPolicy:
         self.can_brake = bool(base.braking)
         # served by the env's own compiled servo (kernels.control.serve_torque)
         self.servo, self.servo_axes = servo_arrays(motoring, braking)
-        if base.action_mode == "torque" and (base.torque_feedforward or base.torque_kp):
+        if base.action_mode == "torque" and base._has_base():
             raise ValueError(f"{type(self).__name__} commands the whole torque: it needs an env "
-                             f"without torque_feedforward and torque_kp")
+                             f"without torque_feedforward, torque_kp and torque_ki")
         if base.action_mode == "torque" and not (
                 np.array_equal(base._servo, self.servo)
                 and np.array_equal(base._axes, self.servo_axes) and self.can_brake):
@@ -565,7 +565,8 @@ class FeedforwardPPolicy:
 
     env_kwargs = {"theta_off_deg": PROPOSED_THETA_OFF_DEG, "braking": True,
                   "action_mode": "torque", "torque_feedforward": True,
-                  "torque_kp": FFP_KP, "preview_s": ff_preview(TUNED["lut_ffp"]["horizon"])}
+                  "torque_kp": FFP_KP, "preview_s": ff_preview(TUNED["lut_ffp"]["horizon"]),
+                  "torque_ki": 0.0, "torque_shift_adaptive": False}
     """The env arguments of the tuned controller (an instance's hold its own ``torque_kp`` and
     ``preview_s``)."""
 
@@ -573,8 +574,10 @@ class FeedforwardPPolicy:
 
     def __init__(self, env=None, omega_n: float | None = None, horizon: float | None = None):
         tuned = TUNED[self.tuned_key]
-        self.omega_n = float(tuned["omega_n"] if omega_n is None else omega_n)
-        self.horizon = float(tuned["horizon"] if horizon is None else horizon)
+        self.omega_n = V.number("omega_n", tuned["omega_n"] if omega_n is None else omega_n,
+                                lo=0.0, lo_open=True, unit="rad/s")
+        self.horizon = V.number("horizon", tuned["horizon"] if horizon is None else horizon,
+                                lo=0.0, lo_open=True, unit="s")
         self.env_kwargs = {**type(self).env_kwargs, **self._gains(),
                            "preview_s": ff_preview(self.horizon)}
         if env is None:
@@ -603,7 +606,8 @@ class FeedforwardPPolicy:
 def ffpi_gain(omega_n: float, params: PlantParams | None = None) -> float:
     """The integral gain (N·m per m) of :class:`FeedforwardPIPolicy` for the speed-loop bandwidth
     ``omega_n`` (rad/s): ω_n²·J_eq·GR/r, the 2-DOF speed loop's K_i = ω_n²·J_eq (module
-    docstring, ζ = 1) in the env's vehicle-speed units, J_eq as in :func:`ffp_gain`."""
+    docstring; the damping ζ sets K_p only) in the env's vehicle-speed units, J_eq as in
+    :func:`ffp_gain`."""
     omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
     p = paper_1hp_8_6() if params is None else params
     gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
@@ -611,18 +615,18 @@ def ffpi_gain(omega_n: float, params: PlantParams | None = None) -> float:
 
 
 class FeedforwardPIPolicy(FeedforwardPPolicy):
-    """The torque interface's two-degree-of-freedom base alone: the env serves the nominal
-    model's feed-forward torque plus the PI speed loop K_p·e + K_i·∫e (e = v_ref − v, with the
-    anti-windup of :class:`TwoDofPolicy`; K_p = :func:`ffp_gain`, K_i = :func:`ffpi_gain` of
-    ω_n and the damping ζ), with the rollback supervision and the shift adaptation of
-    :class:`ShiftAdaptivePolicy`
-    (``EVSRMEnv(action_mode="torque", torque_feedforward=True, torque_kp=K_p, torque_ki=K_i,
-    torque_shift_adaptive=True)``), through the look-up table; the policy adds nothing. It is
-    ``lut_2dof_sa`` without the ripple compensation, computed in the env (from the true state
-    rather than the float32 observation), and the point a residual agent in that env starts
-    from. ``omega_n`` and ``zeta`` default to :data:`TUNED`'s (ω_n = 15 rad/s, ζ = 4: K_p as
-    ``lut_ffp`` at 60 rad/s, the PI's zero at 1.9 rad/s), the feed-forward's ``horizon`` to
-    ``lut_2dof``'s."""
+    """The torque interface's two-degree-of-freedom base alone: the env serves the nominal model's
+    feed-forward torque plus the PI speed loop K_p·e + K_i·∫e (e = v_ref − v, with the
+    anti-windup of :class:`TwoDofPolicy`; K_p = :func:`ffp_gain`, K_i = :func:`ffpi_gain` of ω_n
+    and the damping ζ), with the rollback supervision and the shift adaptation of
+    :class:`ShiftAdaptivePolicy` (``EVSRMEnv(action_mode="torque", torque_feedforward=True,
+    torque_kp=K_p, torque_ki=K_i, torque_shift_adaptive=True)``), through the look-up table; the
+    policy adds nothing. It is ``lut_2dof_sa``'s structure without the ripple compensation, with
+    gains of its own (tuned for it: a stiffer K_p, a slower integral), computed in the env (from
+    the true state rather than the float32 observation), and the point a residual agent in that
+    env starts from. ``omega_n`` and ``zeta`` default to :data:`TUNED`'s (ω_n = 15 rad/s, ζ = 4:
+    K_p as ``lut_ffp`` at 60 rad/s, the PI's zero at 1.9 rad/s), the feed-forward's ``horizon``
+    to ``lut_2dof``'s."""
 
     env_kwargs = {**FeedforwardPPolicy.env_kwargs,
                   "torque_kp": ffp_gain(TUNED["lut_ffpi_sa"]["omega_n"],

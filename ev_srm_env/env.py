@@ -122,7 +122,8 @@ class EVSRMEnv(gym.Env):
     reference (``t_ff`` of *Observation Space*, at the step's start), and ``torque_kp`` K_p
     (N·m per m/s, 0 by default) adds K_p·(v_ref − v), and ``torque_ki`` K_i (N·m per m, 0 by
     default) an integral of K_i·(v_ref − v) with anti-windup (frozen while the base saturates
-    in the error's direction, clamped to the tables' reach less T_ff;
+    in the error's direction and during the rollback supervision below, clamped to the tables'
+    reach less T_ff;
     :func:`~ev_srm_env.kernels.control.serve_torque_action`): the action then corrects this
     base, a model-based two-degree-of-freedom speed controller, which a zero action leaves to
     drive (a residual action structure; with all off, the action is the whole command). The
@@ -537,8 +538,8 @@ class EVSRMEnv(gym.Env):
         """θ_on (deg), θ_off (deg) and i_ref (A) of a normalised action, clipped to [−1, 1]
         (the control step's own map, :func:`ev_srm_env.kernels.control.to_physical`; in the
         torque mode :func:`~ev_srm_env.kernels.control.serve_torque` at the present motor
-        speed, with the feed-forward and proportional terms of the present step if the env has
-        them)."""
+        speed, with the base of the present step if the env has one: its integral advanced by
+        this step on a copy, so a conversion changes nothing)."""
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
         if self.action_mode == "torque":  # the control step's own serve, at the present step

@@ -87,7 +87,14 @@ class EVSRMBatch:
     def __setstate__(self, state: dict) -> None:
         """A deep copy or an unpickled batch: its plants' state and parameters come back as
         separate arrays, so make them rows of the batch's arrays again (else an autoreset would
-        reset a vehicle's own copy while the batch steps on from its terminal state)."""
+        reset a vehicle's own copy while the batch steps on from its terminal state). A batch
+        pickled by a version of other array layouts raises ``ValueError`` (the compiled step
+        does not check its bounds)."""
+        widths = (state["ep"].shape[1], state["k"].size)
+        if widths != (L.N_EPISODE, L.N_CONTROL):
+            raise ValueError(f"this batch was pickled by another version of ev_srm_env (episode "
+                             f"and control arrays of {widths[0]} and {widths[1]} values, not "
+                             f"{L.N_EPISODE} and {L.N_CONTROL}): make it again")
         self.__dict__.update(state)
         self._kernel = control_steps_parallel if self.parallel else control_steps
         for k, env in enumerate(self.envs):

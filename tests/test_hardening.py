@@ -281,6 +281,18 @@ def test_batch_refuses_to_step_a_vehicle_past_its_end(params, tables):
     batch.step(np.zeros((2, 2)), np.array([False, True]))  # the reset one steps on
 
 
+def test_a_batch_pickled_with_other_array_layouts_is_refused(params, tables):
+    """The compiled step does not check its bounds: a batch whose episode or control arrays
+    are not this version's width (pickled by another version) is refused on unpickling."""
+    batch = EVSRMBatch(2, params=params, tables=tables, scenario=SHORT)
+    state = batch.__getstate__()
+    pickle.loads(pickle.dumps(batch))  # this version's own: accepted
+    for key, cut in (("ep", lambda a: a[:, :-1]), ("k", lambda a: a[:-1])):
+        old = dict(state, **{key: cut(state[key])})
+        with pytest.raises(ValueError, match="another version of ev_srm_env"):
+            EVSRMBatch.__new__(EVSRMBatch).__setstate__(old)
+
+
 def test_checked_envs_still_pass_the_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env

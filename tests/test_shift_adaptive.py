@@ -91,7 +91,7 @@ def test_a_new_episode_clears_only_its_own_envs_turn():
 
 
 FFP = {"braking": True, "action_mode": "torque", "torque_feedforward": True, "torque_kp": 113.3,
-       "preview_s": (0.01, 0.2, 0.3)}  # the shipped agent's base
+       "preview_s": (0.01, 0.2, 0.3)}  # run 14's base (the shipped agent's has torque_ki too)
 
 
 def _base_run(scenario, **extra):

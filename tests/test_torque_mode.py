@@ -407,6 +407,13 @@ def test_the_integral_term_does_not_wind_up_while_the_base_saturates(params, tab
     assert len(saturated) >= 5 and all(i == 0.0 for i in saturated)
     assert all(abs(i) <= top + 1e-9 for _, i in integral)
     assert any(i != 0.0 for _, i in integral)  # it integrates once out of saturation
+    env = EVSRMEnv(scenario=from_arrays([0, 1.0], [0.3, 0.3]), params=params, tables=tables,
+                   torque_kp=47.2, torque_ki=590.1, **TORQUE)
+    env.reset(seed=0)
+    env.plant.reset(v=0.5)  # 0.2 m/s too fast: the base saturates braking (−9.4 N·m)
+    for _ in range(5):
+        env.step([0.0])
+        assert env._ep[L.E_BASE_INT] == 0.0
     with pytest.raises(ValueError, match="torque_ki"):
         EVSRMEnv(params=params, tables=tables, torque_ki=5.0)
     with pytest.raises(ValueError, match="torque_ki"):
@@ -420,6 +427,7 @@ def test_the_feed_forward_pi_controller_is_the_torque_interfaces_pi_base(params,
         CLASSICAL,
         TUNED,
         FeedforwardPIPolicy,
+        FeedforwardPPolicy,
         ffp_gain,
         ffpi_gain,
         make_baseline,
@@ -433,6 +441,7 @@ def test_the_feed_forward_pi_controller_is_the_torque_interfaces_pi_base(params,
     assert kw["torque_kp"] == ffp_gain(omega_n, zeta=zeta) == pytest.approx(
         2 * zeta * omega_n * j_eq * gr_r, abs=0.05)
     assert kw["torque_ki"] == ffpi_gain(omega_n)
+    assert (kw["torque_kp"], kw["torque_ki"]) == (113.3, 212.4)  # the documented tuned gains
     assert kw["torque_shift_adaptive"] and "lut_ffpi_sa" in CLASSICAL
     assert make_baseline("lut_ffpi_sa", omega_n=40.0).env_kwargs["torque_ki"] == ffpi_gain(40.0)
     env = EVSRMEnv(params=params, tables=tables, **kw)
@@ -443,6 +452,12 @@ def test_the_feed_forward_pi_controller_is_the_torque_interfaces_pi_base(params,
         FeedforwardPIPolicy(EVSRMEnv(params=params, tables=tables, **without))
     action, _ = FeedforwardPIPolicy(env).predict(np.zeros((2, 15)))
     assert action.shape == (2, 1) and not action.any()
+    with pytest.raises(ValueError, match="FeedforwardPPolicy needs an env"):
+        FeedforwardPPolicy(env)  # the P controller refuses the PI base
+    with pytest.raises(TypeError, match="omega_n"):
+        FeedforwardPIPolicy(omega_n=True)
+    with pytest.raises(ValueError, match="whole torque"):  # a PI on top of the env's integral
+        LookupTablePolicy(EVSRMEnv(params=params, tables=tables, torque_ki=10.0, **TORQUE))
 
 
 def test_torque_correction_sets_the_corrections_range(params, tables):

@@ -6,7 +6,7 @@ split (part of ``scripts/demo.sh``; ``ev-srm-compare`` is ``python scripts/compa
     python scripts/compare_agent.py --agent runs/EVSRM-v1__ppo__0/best/best_model.zip \
         --split validation --out results/candidate     # a candidate, on the validation split
 
-Runs the paper's two controllers (``fixed``, ``lut``), the five stronger classical ones
+Runs the paper's two controllers (``fixed``, ``lut``), the six stronger classical ones
 (``lut_preview``, ``lut_2dof``, ``lut_ffp``, tuned on the validation split, ``lut_2dof_rc``,
 the 2-DOF one with the torque ripple compensated, ``lut_2dof_sa``, that one detecting an
 angle shift and serving through the other window, and ``lut_ffpi_sa``, feed-forward + PI with

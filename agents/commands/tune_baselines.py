@@ -44,7 +44,8 @@ GRID: dict[str, dict[str, tuple[float, ...]]] = {
     "lut_ffpi_sa": {"omega_n": (10.0, 15.0, 20.0, 25.0, 40.0), "zeta": (1.0, 2.4, 4.0, 6.0)},
 }
 """The settings tried per controller (``horizon``: the feed-forward's, s; see
-:func:`agents.baselines.ff_preview`). ``lut_ffp`` comes first: it is the base of the agent.
+:func:`agents.baselines.ff_preview`). ``lut_ffp`` (the agents' base before run 17) comes
+first.
 ``lut_2dof_rc`` keeps the 2-DOF controller's tuned feed-forward and tries its bandwidth only:
 the compensation leaves less error for the loop, so the best bandwidth may move.
 ``lut_2dof_sa`` keeps ``lut_2dof_rc``'s speed loop and tries its shift detector: the estimate's
