@@ -542,9 +542,14 @@ def ffp_gain(omega_n: float, params: PlantParams | None = None, zeta: float = 1.
     ``params`` (the default preset if None)."""
     omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
     zeta = V.number("zeta", zeta, lo=0.0, lo_open=True)
+    return round(2.0 * zeta * omega_n * _inertia_gain(params), 1)
+
+
+def _inertia_gain(params: PlantParams | None) -> float:
+    """J_eq·GR/r (N·m per m/s², the motor torque per vehicle acceleration) of ``params`` (the
+    default preset if None), J_eq = J_m + k_m·m·(r/GR)² at the motor shaft (eqs 9–11)."""
     p = paper_1hp_8_6() if params is None else params
-    gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
-    return round(2.0 * zeta * omega_n * (p.motor.j_m + p.load_inertia) * gr_r, 1)
+    return (p.motor.j_m + p.load_inertia) * p.drivetrain.gear_ratio / p.vehicle.r_wheel
 
 
 FFP_KP = ffp_gain(TUNED["lut_ffp"]["omega_n"])
@@ -609,9 +614,7 @@ def ffpi_gain(omega_n: float, params: PlantParams | None = None) -> float:
     docstring; the damping ζ sets K_p only) in the env's vehicle-speed units, J_eq as in
     :func:`ffp_gain`."""
     omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
-    p = paper_1hp_8_6() if params is None else params
-    gr_r = p.drivetrain.gear_ratio / p.vehicle.r_wheel
-    return round(omega_n ** 2 * (p.motor.j_m + p.load_inertia) * gr_r, 1)
+    return round(omega_n ** 2 * _inertia_gain(params), 1)
 
 
 class FeedforwardPIPolicy(FeedforwardPPolicy):
@@ -681,8 +684,9 @@ def make_baseline(name: str, env=None, **setting):
     :func:`agents.evaluate.make_env` makes for ``name``)."""
     if name not in BASELINES:
         raise ValueError(f"unknown baseline {name!r}; use one of {sorted(BASELINES)}")
-    if name in ("lut_ffp", "lut_ffpi_sa"):
-        return BASELINES[name](None, **setting)
+    cls = BASELINES[name]
+    if isinstance(cls, type) and issubclass(cls, FeedforwardPPolicy):  # gains: env arguments
+        return cls(None, **setting)
     needs: dict[str, Any] = {}
     if name in ("lut_2dof", "lut_2dof_rc", "lut_2dof_sa"):  # the feed-forward's horizon
         horizon = setting.get("horizon", TUNED["lut_2dof"]["horizon"])
