@@ -311,14 +311,14 @@ TUNED: dict[str, dict[str, float]] = {
     "lut_preview": {"omega_n": 15.0, "preview": 0.2},
     "lut_2dof": {"omega_n": 25.0, "preview": 0.0, "k_ff": 1.0, "horizon": 0.01},
     "lut_ffp": {"omega_n": 25.0, "horizon": 0.03},
-    "lut_2dof_rc": {"omega_n": 25.0},
-    "lut_2dof_sa": {"tau": 0.005, "kappa": 0.3, "t_min": 0.2},
+    "lut_2dof_rc": {"omega_n": 25.0, "zeta": 1.0},
+    "lut_2dof_sa": {"omega_n": 15.0, "zeta": 6.0, "tau": 0.005, "kappa": 0.3, "t_min": 0.2},
     "lut_ffpi_sa": {"omega_n": 15.0, "zeta": 4.0}}
 """The settings of the stronger classical baselines, chosen on the validation split by
 ``python scripts/tune_baselines.py`` (``results/baseline_tuning.md``; ``lut_2dof_rc``'s with
 ``--only lut_2dof_rc``, ``results/tuning_lut_2dof_rc/``: its feed-forward is ``lut_2dof``'s;
-``lut_2dof_sa``'s with ``--only lut_2dof_sa``, ``results/tuning_lut_2dof_sa/``: its speed loop is
-``lut_2dof_rc``'s). ``lut_ffpi_sa``'s with ``--only lut_ffpi_sa``
+``lut_2dof_sa``'s with ``--only lut_2dof_sa``, ``results/tuning_lut_2dof_sa/``: its shift
+detector, then its own speed loop). ``lut_ffpi_sa``'s with ``--only lut_ffpi_sa``
 (``results/tuning_lut_ffpi_sa/``): its PI's ω_n and ζ, with ``lut_2dof``'s horizon and
 ``lut_2dof_sa``'s shift detector.
 ``horizon`` (s) is the feed-forward's: the reference's slope is taken over it
@@ -416,7 +416,9 @@ class RippleCompensatedPolicy(TwoDofPolicy):
     has for its commutation: it needs an env with ``obs_version=2`` (:attr:`env_kwargs`), whose
     observation carries it. Its feed-forward is the 2-DOF controller's; its bandwidth ω_n was
     tuned with the compensation on (:data:`TUNED`: 25 rad/s again, the copper limit ruling out
-    40 rad/s's ×0.992 of its RMSE); ``ripple`` defaults to the shipped map
+    40 rad/s's ×0.992 of its RMSE) and its damping ζ kept at 1 (every larger ζ spends more copper
+    than the LUT over the validation split, on the random profiles, where nothing detects an angle
+    shift); ``ripple`` defaults to the shipped map
     (:func:`agents.ripple.load_ripple_map`), checked against the env's plant."""
 
     env_kwargs = {**TwoDofPolicy.env_kwargs, "obs_version": 2}
@@ -425,7 +427,8 @@ class RippleCompensatedPolicy(TwoDofPolicy):
     def __init__(self, env, tables: ControlTables | None = None, ripple=None, **setting):
         from .ripple import load_ripple_map
 
-        setting.setdefault("omega_n", TUNED["lut_2dof_rc"]["omega_n"])
+        for key in ("omega_n", "zeta"):
+            setting.setdefault(key, TUNED["lut_2dof_rc"][key])
         if env.unwrapped.obs_version != 2:
             raise ValueError(f"RippleCompensatedPolicy reads the rotor angle: it needs an env "
                              f"made with obs_version=2, got {env.unwrapped.obs_version}")
@@ -467,17 +470,22 @@ class ShiftAdaptivePolicy(RippleCompensatedPolicy):
     the estimate; the same test turns it back when the shift ends. While turned it does not
     compensate the ripple (the map was fitted on the normal windows), and its speed loop's limits
     and anti-windup are the tables' mirrored, [−top, −bottom], the torque wanted that the other
-    window can be asked for. Otherwise the speed loop and its feed-forward are the 2-DOF
-    controller's, acting on the torque wanted. Without a shift the estimate stays near 1 and the
-    controller is :class:`RippleCompensatedPolicy` exactly. It needs an env with ``braking=True``
-    (the other window). While the rollback supervision holds the command at zero the estimate
-    learns nothing (q decays); the next period with a command resumes it. Its settings were
-    chosen on the validation split (:data:`TUNED`)."""
+    window can be asked for. Otherwise its feed-forward is the 2-DOF controller's, and its speed
+    loop, acting on the torque wanted, its own: tuned with the detection on (:data:`TUNED`:
+    ω_n = 15 rad/s and ζ = 6: K_p = 2ζω_n·J is 3.6 × ``lut_2dof_rc``'s at 25 rad/s and ζ = 1, K_i =
+    ω_n²·J 0.36 × its), which the detection makes affordable on the random profiles. Without a
+    shift the estimate stays near 1 and the controller is :class:`RippleCompensatedPolicy` with
+    that speed loop exactly. It needs an env with ``braking=True`` (the other window). While the
+    rollback supervision holds the command at zero the estimate learns nothing (q decays); the
+    next period with a command resumes it. Its settings were chosen on the validation split
+    (:data:`TUNED`)."""
 
     def __init__(self, env, tables: ControlTables | None = None, ripple=None,
                  tau: float | None = None, kappa: float | None = None,
                  t_min: float | None = None, **setting):
         tuned = TUNED["lut_2dof_sa"]
+        for key in ("omega_n", "zeta"):
+            setting.setdefault(key, tuned[key])
         super().__init__(env, tables, ripple, **setting)
         if not self.can_brake:
             raise ValueError("ShiftAdaptivePolicy turns to the braking window: it needs an env "

@@ -216,12 +216,12 @@ def test_tuned_settings_are_the_tuning_records_choice():
     """agents.baselines.TUNED holds the settings the tuning records lead to under the tuning's
     own rule (tune_baselines.choose), over a grid that brackets each choice: the full run's
     results/baseline_tuning.csv, and ``--only``'s results/tuning_*/baseline_tuning.csv for the
-    controllers tuned later (each controller in one record)."""
+    controllers tuned later (each controller in one record, every setting of its grid once)."""
     import csv
     from pathlib import Path
 
     from agents.baselines import TUNED
-    from agents.commands.tune_baselines import GRID, choose
+    from agents.commands.tune_baselines import GRID, choose, settings
 
     results = Path(__file__).resolve().parents[1] / "results"
     rows, ref_faults = [], set()
@@ -229,17 +229,30 @@ def test_tuned_settings_are_the_tuning_records_choice():
         with open(path, newline="") as f:
             table = list(csv.DictReader(f))
         ref_faults.add(int(next(r["faults"] for r in table if r["controller"] == "lut")))
-        rows += [(r["controller"], {k: float(r[k]) for k in GRID[r["controller"]]},
+        rows += [(r["controller"], {k: float(r[k]) for k in GRID[r["controller"]][0]},
                   float(r["rmse_ratio"]), float(r["copper_ratio"]), int(r["faults"]))
                  for r in table if r["controller"] in GRID]
     assert len(ref_faults) == 1  # every record measured the same reference
     ref_faults = ref_faults.pop()
     for name, setting in TUNED.items():
         assert choose(rows, name, ref_faults) == setting, name
-        assert sum(r[0] == name for r in rows) == np.prod([len(v) for v in GRID[name].values()])
+        assert [r[1] for r in rows if r[0] == name] == settings(name), name
         for key, value in setting.items():  # not at the grid's upper edge
-            assert value < max(GRID[name][key]) or key != "omega_n", (name, key)
+            assert value < max(v for stage in GRID[name] for v in stage[key]) \
+                or key != "omega_n", (name, key)
     assert choose([("x", {"a": 1.0}, 0.5, 1.01, 0)], "x", 0) is None  # over the copper
+
+
+def test_the_tuning_grids_stages_name_the_same_arguments(monkeypatch):
+    from agents.commands import tune_baselines
+
+    assert tune_baselines.settings("lut_2dof_rc")[:2] == [{"omega_n": 25.0, "zeta": 1.0},
+                                                         {"omega_n": 30.0, "zeta": 1.0}]
+    sa = tune_baselines.settings("lut_2dof_sa")  # the chosen detector's ω_n 25, ζ 1 once
+    assert len(sa) == 36 + 20 - 1 + 4 and len({tuple(s.items()) for s in sa}) == len(sa)
+    monkeypatch.setitem(tune_baselines.GRID, "x", ({"a": (1.0,)}, {"b": (2.0,)}))
+    with pytest.raises(ValueError, match=r"GRID\['x'\]: every stage names \['a'\]"):
+        tune_baselines.settings("x")
 
 
 @pytest.mark.slow

@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from agents.baselines import BASELINES, CLASSICAL, ShiftAdaptivePolicy
-from agents.evaluate import episode_metrics, evaluate, make_env, run_episode
+from agents.baselines import (
+    BASELINES,
+    CLASSICAL,
+    TUNED,
+    RippleCompensatedPolicy,
+    ShiftAdaptivePolicy,
+)
+from agents.evaluate import episode_metrics, make_env, run_episode
 from ev_srm_env.reference import make_scenario
 
 DEG = math.pi / 180
@@ -38,9 +44,11 @@ def _drive(name: str, scenario):
 
 @pytest.mark.slow  # episodes: the compiled kernels
 def test_it_is_the_ripple_compensated_controller_when_nothing_shifts():
+    """With its own speed loop (TUNED["lut_2dof_sa"]'s ω_n and ζ) given to the compensated one."""
     env = make_env("lut_2dof_sa", "ece15")
     a = episode_metrics(run_episode(env, ShiftAdaptivePolicy(env), seed=0))
-    b, _ = evaluate("lut_2dof_rc", "ece15", seeds=(0,))
+    loop = {k: TUNED["lut_2dof_sa"][k] for k in ("omega_n", "zeta")}
+    b = episode_metrics(run_episode(env, RippleCompensatedPolicy(env, **loop), seed=0))
     for key in ("rmse", "e_cu", "distance"):
         assert a[key] == b[key]  # to the bit: no turn, the same commands
 
@@ -133,10 +141,9 @@ def test_the_torque_modes_base_adapts_to_a_shift_as_the_classical_controller():
 def test_the_envs_shift_adaptation_is_the_tuned_classical_one_and_needs_braking():
     import gymnasium as gym
 
-    from agents.baselines import TUNED
     from ev_srm_env.env import SHIFT_ADAPTATION
 
-    assert SHIFT_ADAPTATION == TUNED["lut_2dof_sa"]
+    assert SHIFT_ADAPTATION == {k: TUNED["lut_2dof_sa"][k] for k in SHIFT_ADAPTATION}
     for bad in ({"action_mode": "torque"}, {"braking": True}):
         with pytest.raises(ValueError, match="torque_shift_adaptive"):
             gym.make("EVSRM-v1", torque_shift_adaptive=True, **bad)

@@ -19,8 +19,8 @@ loss, and no fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent
 ``.csv`` (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto``
 also ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the
 classical controllers over their preview weight (``lut_preview``) and speed-loop bandwidth
-(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), ``lut_ffpi_sa`` over its PI's damping ζ (at its
-tuned ω_n), the paper's two controllers, ``lut_2dof_sa`` at its tuned setting and the agents.
+(``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), ``lut_2dof_sa`` and ``lut_ffpi_sa`` over their
+PI's damping ζ (at their tuned ω_n), the paper's two controllers and the agents.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
           "lut_2dof": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0)),
           "lut_ffp": ("omega_n", (15.0, 25.0, 40.0, 60.0, 100.0)),
           "lut_2dof_rc": ("omega_n", (10.0, 15.0, 25.0, 40.0, 60.0)),
+          "lut_2dof_sa": ("zeta", (1.0, 2.4, 4.0, 6.0, 8.0)),
           "lut_ffpi_sa": ("zeta", (1.0, 2.4, 4.0, 6.0))}
 """The settings the Pareto figure sweeps (the others at their tuned values)."""
 
@@ -128,11 +129,12 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
                                                                          // 2), 7))
     for ax, scenario in zip(axes.ravel(), scenarios, strict=False):
         for name, style in (("lut_preview", "o-"), ("lut_2dof", "s-"), ("lut_ffp", "D-"),
-                            ("lut_2dof_rc", "v-"), ("lut_ffpi_sa", "X-")):
+                            ("lut_2dof_rc", "v-"), ("lut_2dof_sa", "P-"),
+                            ("lut_ffpi_sa", "X-")):
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")
-        marks = {"fixed": ("bv", 7), "lut": ("k^", 7), "lut_2dof_sa": ("gP", 8)}
+        marks = {"fixed": ("bv", 7), "lut": ("k^", 7)}
         for p in points:
             if p[2] == scenario and p[0] not in PARETO:
                 style, size = marks.get(p[0], ("r*", 10))
@@ -229,7 +231,7 @@ def main(argv=None) -> int:
     print(f"tuned classical settings: {json.dumps(TUNED)}")
     _traces(results, split, args.out)
     if args.pareto:
-        pareto(split, {name: results[name] for name in ("fixed", "lut", "lut_2dof_sa", *labels)},
+        pareto(split, {name: results[name] for name in ("fixed", "lut", *labels)},
                args.out, args.quiet)
     met = sum(r["goal"] == "meets" for r in goal)
     print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")

@@ -5,8 +5,8 @@
 
 Runs a grid of settings of ``lut_preview`` (preview weight w, speed-loop bandwidth ω_n),
 ``lut_2dof`` (feed-forward gain k_ff, w, ω_n, the feed-forward's horizon), ``lut_ffp`` (ω_n,
-which sets its K_p, and the horizon), ``lut_2dof_rc`` (ω_n), ``lut_2dof_sa`` (its shift
-detector) and ``lut_ffpi_sa`` (ω_n and ζ; ``--only`` picks some) through
+which sets its K_p, and the horizon), ``lut_2dof_rc`` (ω_n and ζ), ``lut_2dof_sa`` (its shift
+detector, then ω_n and ζ) and ``lut_ffpi_sa`` (ω_n and ζ; ``--only`` picks some) through
 the harness on every episode of :data:`ev_srm_env.splits.VALIDATION`, beside the paper's
 look-up-table controller. Each setting's score is its speed RMSE over the LUT's, averaged over
 the validation scenarios; a setting that spends more copper than the LUT on average, or faults
@@ -31,29 +31,58 @@ from agents.commands.common import add_quiet, make_parser, progress
 from agents.evaluate import evaluate_split, make_env, split_episodes
 from ev_srm_env.splits import VALIDATION
 
-GRID: dict[str, dict[str, tuple[float, ...]]] = {
-    "lut_ffp": {"omega_n": (15.0, 20.0, 25.0, 40.0, 60.0, 80.0, 100.0),
-                "horizon": (0.005, 0.01, 0.02, 0.03, 0.05, 0.1)},
-    "lut_2dof": {"omega_n": (15.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
-                 "k_ff": (1.0, 1.3), "horizon": (0.01, 0.03, 0.1)},
-    "lut_preview": {"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
-                    "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},
-    "lut_2dof_rc": {"omega_n": (25.0, 30.0, 40.0, 60.0)},
-    "lut_2dof_sa": {"tau": (0.005, 0.01, 0.02, 0.05), "kappa": (0.1, 0.3, 0.6),
-                    "t_min": (0.1, 0.2, 0.4)},
-    "lut_ffpi_sa": {"omega_n": (10.0, 15.0, 20.0, 25.0, 40.0), "zeta": (1.0, 2.4, 4.0, 6.0)},
+Stage = dict[str, tuple[float, ...]]
+"""One block of a controller's grid: the values tried per setting, every combination run."""
+
+GRID: dict[str, tuple[Stage, ...]] = {
+    "lut_ffp": ({"omega_n": (15.0, 20.0, 25.0, 40.0, 60.0, 80.0, 100.0),
+                 "horizon": (0.005, 0.01, 0.02, 0.03, 0.05, 0.1)},),
+    "lut_2dof": ({"omega_n": (15.0, 25.0, 30.0, 40.0), "preview": (0.0, 0.2),
+                  "k_ff": (1.0, 1.3), "horizon": (0.01, 0.03, 0.1)},),
+    "lut_preview": ({"omega_n": (10.0, 15.0, 20.0, 25.0, 30.0, 40.0),
+                     "preview": (0.0, 0.1, 0.2, 0.3, 0.4)},),
+    "lut_2dof_rc": ({"omega_n": (25.0, 30.0, 40.0, 60.0), "zeta": (1.0,)},
+                    {"omega_n": (10.0, 15.0, 20.0, 25.0), "zeta": (2.4, 4.0, 6.0)}),
+    "lut_2dof_sa": ({"omega_n": (25.0,), "zeta": (1.0,), "tau": (0.005, 0.01, 0.02, 0.05),
+                     "kappa": (0.1, 0.3, 0.6), "t_min": (0.1, 0.2, 0.4)},
+                    {"omega_n": (10.0, 15.0, 20.0, 25.0, 40.0), "zeta": (1.0, 2.4, 4.0, 6.0),
+                     "tau": (0.005,), "kappa": (0.3,), "t_min": (0.2,)},
+                    {"omega_n": (10.0, 15.0), "zeta": (8.0, 10.0), "tau": (0.005,),
+                     "kappa": (0.3,), "t_min": (0.2,)}),
+    "lut_ffpi_sa": ({"omega_n": (10.0, 15.0, 20.0, 25.0, 40.0),
+                     "zeta": (1.0, 2.4, 4.0, 6.0)},),
 }
-"""The settings tried per controller (``horizon``: the feed-forward's, s; see
-:func:`agents.baselines.ff_preview`). ``lut_ffp`` (the agents' base before run 17) comes
-first.
-``lut_2dof_rc`` keeps the 2-DOF controller's tuned feed-forward and tries its bandwidth only:
-the compensation leaves less error for the loop, so the best bandwidth may move.
-``lut_2dof_sa`` keeps ``lut_2dof_rc``'s speed loop and tries its shift detector: the estimate's
-forgetting time ``tau`` (s), the gain ``kappa`` below −1 × which it turns and the least command
-``t_min`` (N·m) it judges. ``lut_ffpi_sa`` (the agent's base: feed-forward + PI with that
-detector, in the env) keeps ``lut_2dof``'s horizon and ``lut_2dof_sa``'s detector and tries its
-PI's ω_n and damping ζ (K_p = 2ζω_n·J, K_i = ω_n²·J: a larger ζ moves the PI's zero, ω_n/(2ζ),
-below its bandwidth)."""
+"""The settings tried per controller: the union of its stages' combinations, each setting once
+(``horizon``: the feed-forward's, s; see :func:`agents.baselines.ff_preview`). A later stage
+holds the settings an earlier one chose and tries others around them, one coordinate search.
+``lut_ffp`` (the agents' base before run 17) comes first.
+``lut_2dof_rc`` keeps the 2-DOF controller's tuned feed-forward and tries its speed loop: the
+compensation leaves less error for the loop, so the best bandwidth may move; its second stage
+tries the damping ζ as ``lut_ffpi_sa``'s grid does.
+``lut_2dof_sa`` first tries its shift detector with ``lut_2dof_rc``'s first speed loop (ω_n =
+25 rad/s, ζ = 1): the estimate's forgetting time ``tau`` (s), the gain ``kappa`` below −1 × which
+it turns and the least command ``t_min`` (N·m) it judges; its second stage keeps the detector
+chosen and tries its PI's ω_n and ζ (K_p = 2ζω_n·J, K_i = ω_n²·J: a larger ζ moves the PI's
+zero, ω_n/(2ζ), below its bandwidth); its third, larger ζ at the low bandwidths, as the second
+chose ζ = 6, its largest. ``lut_ffpi_sa`` (the agent's base: feed-forward + PI with
+that detector, in the env) keeps ``lut_2dof``'s horizon and ``lut_2dof_sa``'s detector and tries
+the same ω_n and ζ."""
+
+
+def settings(name: str) -> list[dict[str, float]]:
+    """The settings of ``name``'s :data:`GRID`, each once, in the order they are run. ValueError
+    if its stages do not all name the same arguments."""
+    stages = GRID[name]
+    keys = list(stages[0])
+    out: list[dict[str, float]] = []
+    for stage in stages:
+        if list(stage) != keys:
+            raise ValueError(f"GRID[{name!r}]: every stage names {keys}, got {list(stage)}")
+        for values in itertools.product(*stage.values()):
+            setting = dict(zip(keys, values, strict=True))
+            if setting not in out:
+                out.append(setting)
+    return out
 
 
 def validation_metrics(policy, bar=None) -> dict[str, dict]:
@@ -77,19 +106,17 @@ def main(argv=None) -> int:
                          "--out to keep results/baseline_tuning.md")
     add_quiet(ap)
     args = ap.parse_args(argv)
-    grids = {n: g for n, g in GRID.items() if args.only is None or n in args.only}
     t0 = time.perf_counter()
-    settings = 1 + sum(int(np.prod([len(v) for v in grid.values()])) for grid in grids.values())
-    bar = progress(settings * split_episodes(VALIDATION), "tuning", args.quiet)
+    runs = {name: settings(name) for name in GRID if args.only is None or name in args.only}
+    bar = progress((1 + sum(map(len, runs.values()))) * split_episodes(VALIDATION), "tuning",
+                   args.quiet)
     ref = validation_metrics("lut", bar)
     ref_faults = sum(m["faults"] for m in ref.values())
     print(f"lut: {ref_faults} faults in the validation split", flush=True)
     env = make_env("lut")
     rows = []
-    for name, grid in grids.items():
-        keys = list(grid)
-        for values in itertools.product(*grid.values()):
-            setting = dict(zip(keys, values, strict=True))
+    for name, tried in runs.items():
+        for setting in tried:
             m = validation_metrics(make_baseline(name, env, **setting), bar)
             rmse = float(np.mean([m[s]["rmse"] / ref[s]["rmse"] for s in m]))
             cu = float(np.mean([m[s]["e_cu"] / ref[s]["e_cu"] for s in m]))
@@ -101,7 +128,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     lines = ["| controller | setting | RMSE / LUT | copper / LUT | faults | chosen |",
              "|---|---|---|---|---|---|"]
-    best = {name: choose(rows, name, ref_faults) for name in grids}
+    best = {name: choose(rows, name, ref_faults) for name in runs}
     with open(args.out / "baseline_tuning.csv", "w", newline="") as f:
         w = csv.writer(f)
         keys = list(dict.fromkeys(["omega_n", "preview", "k_ff", "horizon",
