@@ -19,6 +19,7 @@ from .magnetics import MagneticTables
 from .params import PlantParams, paper_1hp_8_6
 from .plant import Plant
 from .reference import RANDOMIZE, Scenario, check_scenario, get_scenario, random_scenario
+from .ripple import RippleMap, load_ripple_map
 from .steady_state import (
     BRAKE_THETA_ON_DEG,
     ControlTables,
@@ -137,7 +138,13 @@ class EVSRMEnv(gym.Env):
     estimates the sign of the torque gain from each period's delivered and commanded torque,
     and while the gain is negative it serves the command through the other window (a forward
     torque in the braking window), the base clipped to that window's reach, with the settings
-    :data:`SHIFT_ADAPTATION`.
+    :data:`SHIFT_ADAPTATION`. With ``torque_ripple=True`` (or a map file, or a
+    :class:`~ev_srm_env.ripple.RippleMap`, checked against the plant and ``control_dt``) the
+    torque wanted T* (base + correction) is served as T* − δ(φ, ω, T*), δ the deviation of the
+    period's mean torque from the command that the ripple map predicts from the measured rotor
+    angle's stroke phase φ and the motor speed ω (:mod:`ev_srm_env.ripple`; not while the
+    window is turned): the classical ripple compensation of ``lut_2dof_rc``, so that with
+    ``torque_kp``, ``torque_ki`` and the shift adaptation the base is ``lut_2dof_sa``.
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -251,7 +258,7 @@ class EVSRMEnv(gym.Env):
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
     control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
     random_drive=0.0, torque_correction=None, torque_shift_adaptive=False,
-    render_mode=None, torque_ki=0.0)``.
+    render_mode=None, torque_ki=0.0, torque_ripple=False)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
@@ -275,10 +282,11 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
-    * Options without a new id (no default changed): ``torque_ki``, the torque mode base's
-      integral action; the ``fault`` randomisation and scenario
-      phase faults, ``info["phase_faults"]``, ``info["e_device"]`` and ``info["e_iron"]``
-      (:class:`~ev_srm_env.params.LossParams`), and plants with pole arcs
+    * Options without a new id (no default changed): ``torque_ripple``, the torque mode's
+      ripple compensation; ``torque_ki``, the torque mode base's integral action; the
+      ``fault`` randomisation and scenario phase faults, ``info["phase_faults"]``,
+      ``info["e_device"]`` and ``info["e_iron"]`` (:class:`~ev_srm_env.params.LossParams`), and
+      plants with pole arcs
       (``MotorParams.beta_s``, ``beta_r``). Control tables saved before carry a shorter
       fingerprint and are refused: rebuild them (``python scripts/build_lut.py``).
     * ``obs_version=2`` (an option of both ids; no default changed, so no new id): v1's
@@ -306,7 +314,8 @@ class EVSRMEnv(gym.Env):
                  torque_feedforward: bool = False, torque_kp: float = 0.0,
                  random_drive: float = 0.0, torque_correction: float | None = None,
                  torque_shift_adaptive: bool = False, render_mode: str | None = None,
-                 torque_ki: float = 0.0):
+                 torque_ki: float = 0.0,
+                 torque_ripple: bool | str | os.PathLike | RippleMap = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
@@ -384,6 +393,13 @@ class EVSRMEnv(gym.Env):
         if torque_shift_adaptive and not (action_mode == "torque" and braking):
             raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
                              "braking window: it needs action_mode='torque' and braking=True")
+        self.ripple_map = _ripple_map(torque_ripple)
+        """The torque mode's ripple map (:mod:`ev_srm_env.ripple`), or None."""
+        if self.ripple_map is not None:
+            if action_mode != "torque":
+                raise ValueError("torque_ripple compensates the torque mode's command: it needs "
+                                 "action_mode='torque'")
+            self.ripple_map.check_plant(self.plant, self.control_dt)
         if control_tables is not None and not isinstance(control_tables, ControlTables):
             raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
                                     f"{type(control_tables).__name__}")
@@ -499,6 +515,12 @@ class EVSRMEnv(gym.Env):
             k[L.K_SA_ALPHA] = 1.0 - math.exp(-self.control_dt / SHIFT_ADAPTATION["tau"])
             k[L.K_SA_KAPPA] = SHIFT_ADAPTATION["kappa"]
             k[L.K_SA_T_MIN] = SHIFT_ADAPTATION["t_min"]
+        if self.ripple_map is not None:
+            m = self.ripple_map
+            k[L.K_RIPPLE] = 1.0
+            k[L.K_RIPPLE_T_MAX], k[L.K_RIPPLE_W_MAX] = m.torque_max, m.omega_max
+            k[L.K_RIPPLE_DT] = m.control_dt
+            k[L.K_RIPPLE_COEF:L.K_RIPPLE_COEF + L.N_RIPPLE_COEF] = m.coef
         return k
 
     def set_reward_weights(self, weights: dict[str, float]) -> None:
@@ -747,3 +769,14 @@ class EVSRMEnv(gym.Env):
         if self._dashboard is not None:
             self._dashboard.close()
             self._dashboard = None
+
+
+def _ripple_map(value) -> RippleMap | None:
+    """The map of the ``torque_ripple`` argument: False (none), True (the shipped map,
+    :data:`ev_srm_env.ripple.MAP_PATH`), a map file (str or path) or a
+    :class:`~ev_srm_env.ripple.RippleMap`."""
+    if isinstance(value, RippleMap):
+        return value
+    if isinstance(value, (str, os.PathLike)):
+        return load_ripple_map(value)
+    return load_ripple_map() if V.flag("torque_ripple", value) else None

@@ -36,7 +36,7 @@ names = set(zipfile.ZipFile(sys.argv[1]).namelist())
 src = Path(sys.argv[2])
 patterns = ("ev_srm_env/py.typed", "agents/py.typed", "ev_srm_env/data/*.npz",
             "ev_srm_env/data/cycles/*.csv", "agents/trained/*/*", "agents/hyperparams/*.yml",
-            "agents/data/*.json")
+            "ev_srm_env/data/*.json")
 missing = []
 for pattern in patterns:
     found = [p.relative_to(src).as_posix() for p in src.glob(pattern) if p.is_file()]

@@ -1,7 +1,7 @@
 """Fit the ripple map of :mod:`agents.ripple` on the validation cycles and write the shipped
 file, then compare the compensated 2-DOF controller with the plain one on them.
 
-    python scripts/fit_ripple.py                 # agents/data/ripple_map.json, results/ripple.md
+    python scripts/fit_ripple.py          # ev_srm_env/data/ripple_map.json, results/ripple.md
     python scripts/fit_ripple.py --out /tmp/map.json --no-compare
 
 Fitted on ``paper_cycle``, ``ece15`` and ``eudc`` (validation; seeds 0–2, the last held out for

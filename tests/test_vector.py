@@ -29,13 +29,13 @@ def _actions(n, steps, n_act=2):
                                          obs_version=2, reward_weights={"error_log": 0.1}),
                                     dict(KWARGS, braking=True, action_mode="torque",
                                          torque_kp=113.3, torque_ki=212.4,
-                                         torque_shift_adaptive=True,
+                                         torque_shift_adaptive=True, torque_ripple=True,
                                          episode_s=3.0, randomize=KWARGS["randomize"]
                                          + ("shift",)),
                                     dict(KWARGS, params=PlantParams(sim=SimParams(
                                         integrator=1.0)))],
                          ids=["angles", "on_off_current", "torque", "torque-v2",
-                              "shift-adaptive", "event-driven"])
+                              "shift-adaptive-ripple", "event-driven"])
 def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
     n = 3
     batched = gym.make_vec("EVSRM-v0", num_envs=n, vectorization_mode="vector_entry_point",

@@ -68,6 +68,11 @@ from .layout import (
     K_ON_HI,
     K_ON_LO,
     K_PERIOD_DEG,
+    K_RIPPLE,
+    K_RIPPLE_COEF,
+    K_RIPPLE_DT,
+    K_RIPPLE_T_MAX,
+    K_RIPPLE_W_MAX,
     K_SA_ALPHA,
     K_SA_KAPPA,
     K_SA_T_MIN,
@@ -85,6 +90,9 @@ from .layout import (
     K_W_ERROR_SQ,
     K_W_I_RMS,
     K_W_RIPPLE,
+    RIPPLE_HARMONICS,
+    RIPPLE_OMEGA_S,
+    RIPPLE_T_MIN,
     S_ACCEL,
     S_F_LOAD,
     S_FAULTS,
@@ -259,6 +267,36 @@ def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
 
 
 @njit(cache=True)
+def ripple_deviation(k, phase, omega, torque):
+    """δ (N·m), the deviation of a control period's mean torque from the command ``torque``
+    T* (N·m) that the ripple map in ``k[K_RIPPLE_COEF:]`` predicts for a period starting at
+    stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s); 0 outside the fitted
+    ranges (T* in [RIPPLE_T_MIN, ``k[K_RIPPLE_T_MAX]``], ω in [0, ``k[K_RIPPLE_W_MAX]``]).
+    The model of :mod:`ev_srm_env.ripple`: with the period's span Δ = 2π·ω·T_s/stroke (T_s =
+    ``k[K_RIPPLE_DT]``, stroke = ``k[K_STROKE]``),
+
+        δ = c₀ + c₁·T* + Σ_h Σ_g g·(a_hg·S_h + b_hg·C_h),   g ∈ (T*, T*², T*·ω/ω_s),
+        S_h = [cos hφ − cos h(φ + Δ)]/(hΔ),   C_h = [sin h(φ + Δ) − sin hφ]/(hΔ),
+
+    h = 1…RIPPLE_HARMONICS: the sum :func:`ev_srm_env.ripple.features` · coef."""
+    if not (RIPPLE_T_MIN <= torque <= k[K_RIPPLE_T_MAX] and 0.0 <= omega <= k[K_RIPPLE_W_MAX]):
+        return 0.0
+    span = max(2.0 * math.pi * abs(omega) * k[K_RIPPLE_DT] / k[K_STROKE], 1e-9)
+    c = K_RIPPLE_COEF
+    d = k[c] + k[c + 1] * torque
+    j = c + 2
+    for h in range(1, RIPPLE_HARMONICS + 1):
+        mean_sin = (math.cos(h * phase) - math.cos(h * (phase + span))) / (h * span)
+        mean_cos = (math.sin(h * (phase + span)) - math.sin(h * phase)) / (h * span)
+        for n in range(3):
+            g = torque if n == 0 else (torque * torque if n == 1
+                                       else torque * omega / RIPPLE_OMEGA_S)
+            d += k[j] * g * mean_sin + k[j + 1] * g * mean_cos
+            j += 2
+    return d
+
+
+@njit(cache=True)
 def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     """Serve the torque mode's action ``a`` (normalised, within [−1, 1]) at state ``x``, last
     outputs ``y``, schedule row ``step`` (the step's start) and episode variables ``ep``: the
@@ -282,7 +320,13 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     q > t_min², the window turns (or turns back) and the estimate restarts. While turned, the
     reach (and the anti-windup's limits) is the tables' mirrored, and −(base + correction) is
     served: a forward torque through the braking window, as
-    :class:`agents.baselines.ShiftAdaptivePolicy` does."""
+    :class:`agents.baselines.ShiftAdaptivePolicy` does.
+
+    With the ripple compensation on (``k[K_RIPPLE]``) the torque wanted T* (base + correction)
+    becomes T* − δ(φ, ω, T*) (:func:`ripple_deviation`, φ the stroke phase of the measured rotor
+    angle θ − offset at the step's start), except while the window is turned (the map was
+    fitted on the normal windows): :class:`agents.baselines.ShiftAdaptivePolicy`'s
+    compensation."""
     turned = False
     if k[K_SA_ALPHA] > 0.0:
         alpha = k[K_SA_ALPHA]
@@ -318,6 +362,9 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     if base != 0.0:  # within reach, so that a full correction can always reverse it
         base = min(max(base, bottom), top)
     wanted = base + a * k[K_T_CMD_MAX]
+    if k[K_RIPPLE] > 0.0 and not turned:  # the period's ripple compensated
+        phase = 2.0 * math.pi * ((x[X_THETA] - sched[step, S_OFFSET]) % k[K_STROKE]) / k[K_STROKE]
+        wanted -= ripple_deviation(k, phase, x[X_OMEGA], wanted)
     if k[K_SA_ALPHA] > 0.0:
         wanted = min(max(wanted, bottom), top)
         ep[E_SA_LAST] = wanted

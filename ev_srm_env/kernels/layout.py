@@ -160,7 +160,17 @@ K_SA_ALPHA = 38   # the torque mode's shift adaptation: forgetting factor α (0:
 K_SA_KAPPA = 39   # it turns when the estimated torque gain is below −κ …
 K_SA_T_MIN = 40   # … on commands whose filtered square exceeds t_min² (t_min in N·m)
 K_TORQUE_KI = 41  # the torque mode adds an integral of K_i·(v_ref − v) too (N·m per m)
-N_CONTROL = 42
+# the torque mode's ripple compensation (ev_srm_env.ripple; kernels.control.ripple_deviation)
+K_RIPPLE = 42     # 1: the torque wanted is served as T* − δ(φ, ω, T*), the map's deviation
+K_RIPPLE_T_MAX = 43  # the largest command the map was fitted on (N·m)
+K_RIPPLE_W_MAX = 44  # the largest motor speed it was fitted on (rad/s)
+K_RIPPLE_DT = 45  # the control period it was fitted for (s)
+K_RIPPLE_COEF = 46  # its N_RIPPLE_COEF coefficients (N·m per regressor) from here on
+RIPPLE_HARMONICS = 4  # stroke harmonics H of the ripple model
+N_RIPPLE_COEF = 2 + 6 * RIPPLE_HARMONICS
+RIPPLE_OMEGA_S = 60.0  # rad/s: the speed that scales the model's T*·ω term (the motor at 0.6 m/s)
+RIPPLE_T_MIN = 0.02  # N·m: commands below this are neither fitted nor compensated
+N_CONTROL = K_RIPPLE_COEF + N_RIPPLE_COEF
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
