@@ -2,9 +2,9 @@
 # agent's (agents/trained/EVSRM-v1/training.json): with rl-zoo3,
 #   python -m rl_zoo3.train --algo ppo --env EVSRM-v1 --gym-packages ev_srm_env \
 #       --conf-file agents/hyperparams/ppo.yml --env-kwargs obs_version:2 \
-#       action_mode:"'torque'" braking:True torque_feedforward:True torque_kp:113.3 \
+#       action_mode:"'torque'" braking:True torque_feedforward:True torque_kp:169.9 \
 #       torque_ki:212.4 torque_correction:0.5 preview_s:"(0.01, 0.2, 0.3)" \
-#       torque_shift_adaptive:True (and its reward_weights: docs/training.md)
+#       torque_shift_adaptive:True torque_ripple:True (and its reward_weights: docs/training.md)
 # (rl-zoo3 has neither the copper multiplier, the regulation-like drives (--random-drive) nor
 # the validation split's model selection of ev-srm-train: use it for those).
 EVSRM-v1:
