@@ -409,23 +409,23 @@ class TwoDofPolicy(LookupTablePolicy):
 
 
 class RippleCompensatedPolicy(TwoDofPolicy):
-    """The 2-DOF controller with the period-mean torque ripple compensated from the measured
-    rotor angle (:mod:`agents.ripple`): its torque command T* becomes T* − δ(φ, ω, T*), δ the
-    deviation that the fitted map predicts for a period starting at stroke phase φ at motor
-    speed ω. A classical controller with one more measurement, the rotor angle every SRM drive
-    has for its commutation: it needs an env with ``obs_version=2`` (:attr:`env_kwargs`), whose
-    observation carries it. Its feed-forward is the 2-DOF controller's; its bandwidth ω_n was
-    tuned with the compensation on (:data:`TUNED`: 25 rad/s again, the copper limit ruling out
-    40 rad/s's ×0.992 of its RMSE) and its damping ζ kept at 1 (every larger ζ spends more copper
-    than the LUT over the validation split, on the random profiles, where nothing detects an angle
-    shift); ``ripple`` defaults to the shipped map
-    (:func:`agents.ripple.load_ripple_map`), checked against the env's plant."""
+    """The 2-DOF controller with the period-mean torque ripple compensated from the measured rotor
+    angle (:mod:`ev_srm_env.ripple`, fitted by :mod:`agents.ripple`): its torque command T* becomes
+    T* − δ(φ, ω, T*), δ the deviation that the fitted map predicts for a period starting at stroke
+    phase φ at motor speed ω. A classical controller with one more measurement, the rotor angle
+    every SRM drive has for its commutation: it needs an env with ``obs_version=2``
+    (:attr:`env_kwargs`), whose observation carries it. Its feed-forward is the 2-DOF controller's;
+    its bandwidth ω_n was tuned with the compensation on (:data:`TUNED`: 25 rad/s again, the copper
+    limit ruling out 40 rad/s's ×0.992 of its RMSE) and its damping ζ kept at 1 (every larger ζ that
+    tracks better spends more copper than the LUT over the validation split, on the random profiles,
+    where nothing detects an angle shift); ``ripple`` defaults to the shipped map
+    (:func:`ev_srm_env.ripple.load_ripple_map`), checked against the env's plant."""
 
     env_kwargs = {**TwoDofPolicy.env_kwargs, "obs_version": 2}
     """The 2-DOF controller's env arguments with the rotor angle observed."""
 
     def __init__(self, env, tables: ControlTables | None = None, ripple=None, **setting):
-        from .ripple import load_ripple_map
+        from ev_srm_env.ripple import load_ripple_map
 
         for key in ("omega_n", "zeta"):
             setting.setdefault(key, TUNED["lut_2dof_rc"][key])
@@ -633,11 +633,12 @@ class FeedforwardPIPolicy(FeedforwardPPolicy):
     :class:`ShiftAdaptivePolicy` (``EVSRMEnv(action_mode="torque", torque_feedforward=True,
     torque_kp=K_p, torque_ki=K_i, torque_shift_adaptive=True)``), through the look-up table; the
     policy adds nothing. It is ``lut_2dof_sa``'s structure without the ripple compensation, with
-    gains of its own (tuned for it: a stiffer K_p, a slower integral), computed in the env (from
-    the true state rather than the float32 observation), and the point a residual agent in that
-    env starts from. ``omega_n`` and ``zeta`` default to :data:`TUNED`'s (ω_n = 15 rad/s, ζ = 4:
-    K_p as ``lut_ffp`` at 60 rad/s, the PI's zero at 1.9 rad/s), the feed-forward's ``horizon``
-    to ``lut_2dof``'s."""
+    gains of its own (tuned for it: ζ = 4 where ``lut_2dof_sa`` has 6, the same ω_n), computed in
+    the env (from the true state rather than the float32 observation), and the point a residual
+    agent in that env starts from (runs 17–18; the shipped agent's env adds ``torque_ripple``, so
+    that its base is ``lut_2dof_sa``). ``omega_n`` and ``zeta`` default to :data:`TUNED`'s (ω_n = 15
+    rad/s, ζ = 4: K_p as ``lut_ffp`` at 60 rad/s, the PI's zero at 1.9 rad/s), the feed-forward's
+    ``horizon`` to ``lut_2dof``'s."""
 
     env_kwargs = {**FeedforwardPPolicy.env_kwargs,
                   "torque_kp": ffp_gain(TUNED["lut_ffpi_sa"]["omega_n"],

@@ -202,7 +202,7 @@ class EVSRMEnv(gym.Env):
     depends on where in the stroke it starts (on ECE-15's first acceleration the 2-DOF
     controller's periods deliver 0.7–1.6 N·m around a command of about 1 N·m). The classical
     controllers' error on the regulation cycles is mostly this disturbance
-    (``python scripts/headroom.py``; :mod:`agents.ripple` compensates it).
+    (``python scripts/headroom.py``; :mod:`ev_srm_env.ripple` compensates it).
 
     ## Rewards
 
@@ -393,12 +393,14 @@ class EVSRMEnv(gym.Env):
         if torque_shift_adaptive and not (action_mode == "torque" and braking):
             raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
                              "braking window: it needs action_mode='torque' and braking=True")
+        wants_ripple = (isinstance(torque_ripple, (RippleMap, str, os.PathLike))
+                        or V.flag("torque_ripple", torque_ripple))
+        if wants_ripple and action_mode != "torque":
+            raise ValueError("torque_ripple compensates the torque mode's command: it needs "
+                             "action_mode='torque'")
         self.ripple_map = _ripple_map(torque_ripple)
         """The torque mode's ripple map (:mod:`ev_srm_env.ripple`), or None."""
         if self.ripple_map is not None:
-            if action_mode != "torque":
-                raise ValueError("torque_ripple compensates the torque mode's command: it needs "
-                                 "action_mode='torque'")
             self.ripple_map.check_plant(self.plant, self.control_dt)
         if control_tables is not None and not isinstance(control_tables, ControlTables):
             raise ArgumentTypeError(f"control_tables must be a ControlTables, got "
@@ -519,7 +521,6 @@ class EVSRMEnv(gym.Env):
             m = self.ripple_map
             k[L.K_RIPPLE] = 1.0
             k[L.K_RIPPLE_T_MAX], k[L.K_RIPPLE_W_MAX] = m.torque_max, m.omega_max
-            k[L.K_RIPPLE_DT] = m.control_dt
             k[L.K_RIPPLE_COEF:L.K_RIPPLE_COEF + L.N_RIPPLE_COEF] = m.coef
         return k
 

@@ -26,6 +26,19 @@ def test_the_shipped_agent_is_complete_and_says_how_it_was_trained():
     assert policy.env_kwargs["action_mode"] == "torque" and policy.env_kwargs["braking"] is True
 
 
+def test_the_shipped_agents_base_is_the_tuned_lut_2dof_sa():
+    """Its env's base: ``lut_2dof_sa``'s tuned PI in the env's units, its shift detection and
+    its ripple compensation (the docs' description of the agent)."""
+    from agents.baselines import TUNED, ffp_gain, ffpi_gain
+
+    kw = json.loads((FOLDER / "env_kwargs.json").read_text())
+    tuned = TUNED["lut_2dof_sa"]
+    assert kw["torque_kp"] == ffp_gain(tuned["omega_n"], zeta=tuned["zeta"]) == 169.9
+    assert kw["torque_ki"] == ffpi_gain(tuned["omega_n"]) == 212.4
+    assert kw["torque_feedforward"] and kw["torque_shift_adaptive"] and kw["torque_ripple"]
+    assert kw["preview_s"][0] == TUNED["lut_2dof"]["horizon"]
+
+
 def test_plain_sb3_runs_the_shipped_agent_as_the_harness_does():
     """The README's snippet: PPO.load, gym.make and VecNormalize.load on the shipped files
     drive the same episode as the harness (same seed: the same speeds, to the bit)."""

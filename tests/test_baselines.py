@@ -240,6 +240,12 @@ def test_tuned_settings_are_the_tuning_records_choice():
         for key, value in setting.items():  # not at the grid's upper edge
             assert value < max(v for stage in GRID[name] for v in stage[key]) \
                 or key != "omega_n", (name, key)
+        first = [r for r in rows if r[0] == name][:len(settings(name, stages=1))]
+        for stage in GRID[name][1:]:  # a later stage holds the first one's choice
+            held = {k: v[0] for k, v in stage.items() if len(v) == 1}
+            assert held.items() <= choose(first, name, ref_faults).items(), (name, held)
+    sa_loop = {k: v[0] for k, v in GRID["lut_2dof_sa"][0].items() if k in ("omega_n", "zeta")}
+    assert sa_loop == TUNED["lut_2dof_rc"]  # the detector was tuned on lut_2dof_rc's loop
     assert choose([("x", {"a": 1.0}, 0.5, 1.01, 0)], "x", 0) is None  # over the copper
 
 

@@ -100,10 +100,11 @@ def test_the_compiled_deviation_is_the_maps_features_times_its_coefficients():
 def _lut_2dof_sa_in_the_env(scenario: str, ripple: bool):
     """The torque mode's base with ``lut_2dof_sa``'s speed loop, shift adaptation and (if
     ``ripple``) its ripple compensation, in the env's units K_p·r/GR and K_i·r/GR."""
+    from agents.baselines import _inertia_gain
+
     tuned = TUNED["lut_2dof_sa"]
     env = make_env("lut_2dof_sa", scenario)
-    p = env.unwrapped.base_params
-    j_gr_r = (p.motor.j_m + p.load_inertia) * p.drivetrain.gear_ratio / p.vehicle.r_wheel
+    j_gr_r = _inertia_gain(env.unwrapped.base_params)  # unrounded, as the policy's own gains
     kw = {k: v for k, v in ShiftAdaptivePolicy.env_kwargs.items() if k != "theta_off_deg"}
     return env, gym.make("EVSRM-v1", scenario=scenario, **kw, action_mode="torque",
                          torque_feedforward=True,

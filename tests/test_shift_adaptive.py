@@ -143,6 +143,7 @@ def test_the_envs_shift_adaptation_is_the_tuned_classical_one_and_needs_braking(
 
     from ev_srm_env.env import SHIFT_ADAPTATION
 
+    assert set(SHIFT_ADAPTATION) == {"tau", "kappa", "t_min"}  # the detector; the loop apart
     assert SHIFT_ADAPTATION == {k: TUNED["lut_2dof_sa"][k] for k in SHIFT_ADAPTATION}
     for bad in ({"action_mode": "torque"}, {"braking": True}):
         with pytest.raises(ValueError, match="torque_shift_adaptive"):

@@ -10,7 +10,7 @@ Runs the paper's two controllers (``fixed``, ``lut``), the six stronger classica
 (``lut_preview``, ``lut_2dof``, ``lut_ffp``, tuned on the validation split, ``lut_2dof_rc``,
 the 2-DOF one with the torque ripple compensated, ``lut_2dof_sa``, that one detecting an
 angle shift and serving through the other window, and ``lut_ffpi_sa``, feed-forward + PI with
-that detection in the env's torque interface: the agent's base) and the agent
+that detection in the env's torque interface: the base of runs 17–18) and the agent
 (``--agent``, the shipped one by default; repeat it to compare several) through one harness on
 every episode of the split (:mod:`ev_srm_env.splits`; the test split by default, which nothing
 was tuned on). Per scenario the reference is the classical controller with the least speed RMSE,

@@ -64,21 +64,22 @@ tries the damping ζ as ``lut_ffpi_sa``'s grid does.
 it turns and the least command ``t_min`` (N·m) it judges; its second stage keeps the detector
 chosen and tries its PI's ω_n and ζ (K_p = 2ζω_n·J, K_i = ω_n²·J: a larger ζ moves the PI's
 zero, ω_n/(2ζ), below its bandwidth); its third, larger ζ at the low bandwidths, as the second
-chose ζ = 6, its largest. ``lut_ffpi_sa`` (the agent's base: feed-forward + PI with
+chose ζ = 6, its largest. ``lut_ffpi_sa`` (the base of runs 17–18: feed-forward + PI with
 that detector, in the env) keeps ``lut_2dof``'s horizon and ``lut_2dof_sa``'s detector and tries
 the same ω_n and ζ."""
 
 
-def settings(name: str) -> list[dict[str, float]]:
-    """The settings of ``name``'s :data:`GRID`, each once, in the order they are run. ValueError
-    if its stages do not all name the same arguments."""
-    stages = GRID[name]
-    keys = list(stages[0])
+def settings(name: str, stages: int | None = None) -> list[dict[str, float]]:
+    """The settings of ``name``'s :data:`GRID` (of its first ``stages`` stages, or all), each
+    once, in the order they are run. ValueError if its stages do not all name the same
+    arguments."""
+    blocks = GRID[name][:stages]
+    keys = list(blocks[0])
     out: list[dict[str, float]] = []
-    for stage in stages:
-        if list(stage) != keys:
+    for stage in blocks:
+        if set(stage) != set(keys):
             raise ValueError(f"GRID[{name!r}]: every stage names {keys}, got {list(stage)}")
-        for values in itertools.product(*stage.values()):
+        for values in itertools.product(*(stage[k] for k in keys)):
             setting = dict(zip(keys, values, strict=True))
             if setting not in out:
                 out.append(setting)

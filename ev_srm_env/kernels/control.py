@@ -70,7 +70,6 @@ from .layout import (
     K_PERIOD_DEG,
     K_RIPPLE,
     K_RIPPLE_COEF,
-    K_RIPPLE_DT,
     K_RIPPLE_T_MAX,
     K_RIPPLE_W_MAX,
     K_SA_ALPHA,
@@ -166,7 +165,7 @@ def observe(x, y, sched, ep, prev, k, obs):
                                   sched[row, S_F_LOAD])
         obs[13] = _clip(t_ff / k[K_T_SCALE], lim)
     if extra == 5:
-        phase = 2.0 * math.pi * (x[X_THETA] - sched[row, S_OFFSET]) / k[K_STROKE]
+        phase = stroke_phase(k, x[X_THETA], sched[row, S_OFFSET])
         obs[14] = math.sin(phase)
         obs[15] = math.cos(phase)
     for j in range(prev.size):
@@ -267,21 +266,31 @@ def serve_torque(servo, axes, t_cmd, omega_m, braking, brake_on_deg, phys):
 
 
 @njit(cache=True)
+def stroke_phase(k, theta, offset):
+    """The measured rotor angle's phase within a stroke (rad, in [0, 2π)): 2π·((θ − offset) mod
+    stroke)/stroke, θ the rotor position (rad), ``offset`` the angle shift the converter sees
+    (rad) and stroke = ``k[K_STROKE]`` (rad)."""
+    return 2.0 * math.pi * ((theta - offset) % k[K_STROKE]) / k[K_STROKE]
+
+
+@njit(cache=True)
 def ripple_deviation(k, phase, omega, torque):
     """δ (N·m), the deviation of a control period's mean torque from the command ``torque``
-    T* (N·m) that the ripple map in ``k[K_RIPPLE_COEF:]`` predicts for a period starting at
-    stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s); 0 outside the fitted
-    ranges (T* in [RIPPLE_T_MIN, ``k[K_RIPPLE_T_MAX]``], ω in [0, ``k[K_RIPPLE_W_MAX]``]).
-    The model of :mod:`ev_srm_env.ripple`: with the period's span Δ = 2π·ω·T_s/stroke (T_s =
-    ``k[K_RIPPLE_DT]``, stroke = ``k[K_STROKE]``),
+    T* (N·m) that the ripple map in ``k[K_RIPPLE_COEF:]`` (N·m per regressor) predicts for a
+    period starting at stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s); 0
+    outside the fitted ranges (T* in [RIPPLE_T_MIN, ``k[K_RIPPLE_T_MAX]``] N·m, ω in
+    [0, ``k[K_RIPPLE_W_MAX]``] rad/s). The model of :mod:`ev_srm_env.ripple`: with the
+    period's span Δ = 2π·ω·T_s/stroke (rad; T_s = ``k[K_CONTROL_DT]`` s, the map's, and stroke
+    = ``k[K_STROKE]`` rad),
 
         δ = c₀ + c₁·T* + Σ_h Σ_g g·(a_hg·S_h + b_hg·C_h),   g ∈ (T*, T*², T*·ω/ω_s),
         S_h = [cos hφ − cos h(φ + Δ)]/(hΔ),   C_h = [sin h(φ + Δ) − sin hφ]/(hΔ),
 
-    h = 1…RIPPLE_HARMONICS: the sum :func:`ev_srm_env.ripple.features` · coef."""
+    h = 1…RIPPLE_HARMONICS, ω_s = RIPPLE_OMEGA_S (60 rad/s): the sum
+    :func:`ev_srm_env.ripple.features` · coef."""
     if not (RIPPLE_T_MIN <= torque <= k[K_RIPPLE_T_MAX] and 0.0 <= omega <= k[K_RIPPLE_W_MAX]):
         return 0.0
-    span = max(2.0 * math.pi * abs(omega) * k[K_RIPPLE_DT] / k[K_STROKE], 1e-9)
+    span = max(2.0 * math.pi * abs(omega) * k[K_CONTROL_DT] / k[K_STROKE], 1e-9)
     c = K_RIPPLE_COEF
     d = k[c] + k[c + 1] * torque
     j = c + 2
@@ -323,10 +332,10 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
     :class:`agents.baselines.ShiftAdaptivePolicy` does.
 
     With the ripple compensation on (``k[K_RIPPLE]``) the torque wanted T* (base + correction)
-    becomes T* − δ(φ, ω, T*) (:func:`ripple_deviation`, φ the stroke phase of the measured rotor
-    angle θ − offset at the step's start), except while the window is turned (the map was
-    fitted on the normal windows): :class:`agents.baselines.ShiftAdaptivePolicy`'s
-    compensation."""
+    becomes T* − δ(φ, ω, T*) (:func:`ripple_deviation`, φ (rad) the :func:`stroke_phase` of the
+    measured rotor angle θ − offset at the step's start, ω = ``x[X_OMEGA]`` rad/s), except while the
+    window is turned (the map was fitted on the normal windows):
+    :class:`agents.baselines.ShiftAdaptivePolicy`'s compensation."""
     turned = False
     if k[K_SA_ALPHA] > 0.0:
         alpha = k[K_SA_ALPHA]
@@ -363,7 +372,7 @@ def serve_torque_action(k, servo, axes, a, x, y, sched, step, ep, phys):
         base = min(max(base, bottom), top)
     wanted = base + a * k[K_T_CMD_MAX]
     if k[K_RIPPLE] > 0.0 and not turned:  # the period's ripple compensated
-        phase = 2.0 * math.pi * ((x[X_THETA] - sched[step, S_OFFSET]) % k[K_STROKE]) / k[K_STROKE]
+        phase = stroke_phase(k, x[X_THETA], sched[step, S_OFFSET])
         wanted -= ripple_deviation(k, phase, x[X_OMEGA], wanted)
     if k[K_SA_ALPHA] > 0.0:
         wanted = min(max(wanted, bottom), top)

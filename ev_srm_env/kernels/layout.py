@@ -164,8 +164,8 @@ K_TORQUE_KI = 41  # the torque mode adds an integral of K_i·(v_ref − v) too (
 K_RIPPLE = 42     # 1: the torque wanted is served as T* − δ(φ, ω, T*), the map's deviation
 K_RIPPLE_T_MAX = 43  # the largest command the map was fitted on (N·m)
 K_RIPPLE_W_MAX = 44  # the largest motor speed it was fitted on (rad/s)
-K_RIPPLE_DT = 45  # the control period it was fitted for (s)
-K_RIPPLE_COEF = 46  # its N_RIPPLE_COEF coefficients (N·m per regressor) from here on
+K_RIPPLE_COEF = 45  # its N_RIPPLE_COEF coefficients (N·m per regressor) from here on
+# (the map's control period is K_CONTROL_DT: the env refuses a map fitted for another)
 RIPPLE_HARMONICS = 4  # stroke harmonics H of the ripple model
 N_RIPPLE_COEF = 2 + 6 * RIPPLE_HARMONICS
 RIPPLE_OMEGA_S = 60.0  # rad/s: the speed that scales the model's T*·ω term (the motor at 0.6 m/s)
