@@ -393,12 +393,7 @@ class EVSRMEnv(gym.Env):
         if torque_shift_adaptive and not (action_mode == "torque" and braking):
             raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
                              "braking window: it needs action_mode='torque' and braking=True")
-        wants_ripple = (isinstance(torque_ripple, (RippleMap, str, os.PathLike))
-                        or V.flag("torque_ripple", torque_ripple))
-        if wants_ripple and action_mode != "torque":
-            raise ValueError("torque_ripple compensates the torque mode's command: it needs "
-                             "action_mode='torque'")
-        self.ripple_map = _ripple_map(torque_ripple)
+        self.ripple_map = _ripple_map(torque_ripple, action_mode)
         """The torque mode's ripple map (:mod:`ev_srm_env.ripple`), or None."""
         if self.ripple_map is not None:
             self.ripple_map.check_plant(self.plant, self.control_dt)
@@ -772,12 +767,17 @@ class EVSRMEnv(gym.Env):
             self._dashboard = None
 
 
-def _ripple_map(value) -> RippleMap | None:
+def _ripple_map(value, action_mode: str) -> RippleMap | None:
     """The map of the ``torque_ripple`` argument: False (none), True (the shipped map,
     :data:`ev_srm_env.ripple.MAP_PATH`), a map file (str or path) or a
-    :class:`~ev_srm_env.ripple.RippleMap`."""
+    :class:`~ev_srm_env.ripple.RippleMap`; ValueError for one outside the torque mode, before
+    any file is read."""
+    given = isinstance(value, (RippleMap, str, os.PathLike))
+    if not (given or V.flag("torque_ripple", value)):
+        return None
+    if action_mode != "torque":
+        raise ValueError("torque_ripple compensates the torque mode's command: it needs "
+                         "action_mode='torque'")
     if isinstance(value, RippleMap):
         return value
-    if isinstance(value, (str, os.PathLike)):
-        return load_ripple_map(value)
-    return load_ripple_map() if V.flag("torque_ripple", value) else None
+    return load_ripple_map(value if given else None)

@@ -32,7 +32,6 @@ controller on the validation cycles (``python scripts/fit_ripple.py``,
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 from typing import NamedTuple
@@ -40,6 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .kernels import layout as L
+from .kernels.control import ripple_regressors_many
 
 HARMONICS = L.RIPPLE_HARMONICS
 """Stroke harmonics of the model (H)."""
@@ -55,18 +55,15 @@ N_COEF = L.N_RIPPLE_COEF
 
 def features(phase, omega, torque, stroke: float, control_dt: float) -> np.ndarray:
     """The model's regressors (module docstring), shape (n, 2 + 6·H), for stroke phases φ
-    (rad, in [0, 2π)), motor speeds ω (rad/s), torque commands T* (N·m), the stroke (rad) and
-    the control period (s)."""
-    phase, omega, torque = (np.atleast_1d(np.asarray(x, dtype=float)) for x in
-                            (phase, omega, torque))
-    span = np.maximum(2.0 * math.pi * np.abs(omega) * control_dt / stroke, 1e-9)
-    cols = [np.ones_like(phase), torque]
-    for h in range(1, HARMONICS + 1):
-        mean_sin = (np.cos(h * phase) - np.cos(h * (phase + span))) / (h * span)
-        mean_cos = (np.sin(h * (phase + span)) - np.sin(h * phase)) / (h * span)
-        for g in (torque, torque * torque, torque * omega / OMEGA_S):
-            cols += [g * mean_sin, g * mean_cos]
-    return np.stack(cols, axis=-1)
+    (rad, in [0, 2π)), motor speeds ω (rad/s) and torque commands T* (N·m), broadcast to one
+    length n, the stroke (rad) and the control period (s): the compiled
+    :func:`ev_srm_env.kernels.control.ripple_regressors`, which the env's compensation uses."""
+    phase, omega, torque = (np.ascontiguousarray(x, dtype=float).ravel() for x in
+                            np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
+                                                  for v in (phase, omega, torque))))
+    out = np.empty((phase.size, N_COEF))
+    ripple_regressors_many(phase, omega, torque, float(stroke), float(control_dt), out)
+    return out
 
 
 class RippleMap(NamedTuple):

@@ -89,6 +89,7 @@ from .layout import (
     K_W_ERROR_SQ,
     K_W_I_RMS,
     K_W_RIPPLE,
+    N_RIPPLE_COEF,
     RIPPLE_HARMONICS,
     RIPPLE_OMEGA_S,
     RIPPLE_T_MIN,
@@ -274,34 +275,55 @@ def stroke_phase(k, theta, offset):
 
 
 @njit(cache=True)
-def ripple_deviation(k, phase, omega, torque):
-    """δ (N·m), the deviation of a control period's mean torque from the command ``torque``
-    T* (N·m) that the ripple map in ``k[K_RIPPLE_COEF:]`` (N·m per regressor) predicts for a
-    period starting at stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s); 0
-    outside the fitted ranges (T* in [RIPPLE_T_MIN, ``k[K_RIPPLE_T_MAX]``] N·m, ω in
-    [0, ``k[K_RIPPLE_W_MAX]``] rad/s). The model of :mod:`ev_srm_env.ripple`: with the
-    period's span Δ = 2π·ω·T_s/stroke (rad; T_s = ``k[K_CONTROL_DT]`` s, the map's, and stroke
-    = ``k[K_STROKE]`` rad),
+def ripple_regressors(phase, omega, torque, stroke, control_dt, out):
+    """Write into ``out`` (N_RIPPLE_COEF,) the ripple model's regressors (:mod:`ev_srm_env.ripple`)
+    for a period starting at stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s)
+    under the command ``torque`` T* (N·m), for a stroke of ``stroke`` rad and a control period
+    of ``control_dt`` T_s (s): with the period's span Δ = 2π·|ω|·T_s/stroke (rad),
 
-        δ = c₀ + c₁·T* + Σ_h Σ_g g·(a_hg·S_h + b_hg·C_h),   g ∈ (T*, T*², T*·ω/ω_s),
+        1, T*, then for h = 1…RIPPLE_HARMONICS and g ∈ (T*, T*², T*·ω/ω_s): g·S_h, g·C_h,
         S_h = [cos hφ − cos h(φ + Δ)]/(hΔ),   C_h = [sin h(φ + Δ) − sin hφ]/(hΔ),
 
-    h = 1…RIPPLE_HARMONICS, ω_s = RIPPLE_OMEGA_S (60 rad/s): the sum
-    :func:`ev_srm_env.ripple.features` · coef."""
-    if not (RIPPLE_T_MIN <= torque <= k[K_RIPPLE_T_MAX] and 0.0 <= omega <= k[K_RIPPLE_W_MAX]):
-        return 0.0
-    span = max(2.0 * math.pi * abs(omega) * k[K_CONTROL_DT] / k[K_STROKE], 1e-9)
-    c = K_RIPPLE_COEF
-    d = k[c] + k[c + 1] * torque
-    j = c + 2
+    ω_s = RIPPLE_OMEGA_S (60 rad/s). The fit (:func:`ev_srm_env.ripple.features`) and the
+    compensation (:func:`ripple_deviation`) both use these."""
+    span = max(2.0 * math.pi * abs(omega) * control_dt / stroke, 1e-9)
+    out[0] = 1.0
+    out[1] = torque
+    j = 2
     for h in range(1, RIPPLE_HARMONICS + 1):
         mean_sin = (math.cos(h * phase) - math.cos(h * (phase + span))) / (h * span)
         mean_cos = (math.sin(h * (phase + span)) - math.sin(h * phase)) / (h * span)
         for n in range(3):
             g = torque if n == 0 else (torque * torque if n == 1
                                        else torque * omega / RIPPLE_OMEGA_S)
-            d += k[j] * g * mean_sin + k[j + 1] * g * mean_cos
+            out[j] = g * mean_sin
+            out[j + 1] = g * mean_cos
             j += 2
+
+
+@njit(cache=True)
+def ripple_regressors_many(phase, omega, torque, stroke, control_dt, out):
+    """:func:`ripple_regressors` for arrays ``phase`` (rad), ``omega`` (rad/s) and ``torque``
+    (N·m) of one length n; ``out`` (n, N_RIPPLE_COEF) receives the rows."""
+    for n in range(phase.size):
+        ripple_regressors(phase[n], omega[n], torque[n], stroke, control_dt, out[n])
+
+
+@njit(cache=True)
+def ripple_deviation(k, phase, omega, torque):
+    """δ (N·m), the deviation of a control period's mean torque from the command ``torque``
+    T* (N·m) that the ripple map in ``k[K_RIPPLE_COEF:]`` (N·m per regressor) predicts for a
+    period starting at stroke phase ``phase`` φ (rad) at motor speed ``omega`` ω (rad/s): its
+    coefficients times :func:`ripple_regressors` (stroke ``k[K_STROKE]`` rad, the control period
+    ``k[K_CONTROL_DT]`` s, the map's); 0 outside the fitted ranges (T* in [RIPPLE_T_MIN,
+    ``k[K_RIPPLE_T_MAX]``] N·m, ω in [0, ``k[K_RIPPLE_W_MAX]``] rad/s)."""
+    if not (RIPPLE_T_MIN <= torque <= k[K_RIPPLE_T_MAX] and 0.0 <= omega <= k[K_RIPPLE_W_MAX]):
+        return 0.0
+    x = np.empty(N_RIPPLE_COEF)
+    ripple_regressors(phase, omega, torque, k[K_STROKE], k[K_CONTROL_DT], x)
+    d = 0.0
+    for j in range(N_RIPPLE_COEF):
+        d += k[K_RIPPLE_COEF + j] * x[j]
     return d
 
 
