@@ -256,13 +256,13 @@ class FixedAnglePolicy(_SpeedPIPolicy):
     """The paper's normal controller: PI speed control, θ_on = 1°, θ_off = 16° (single-phase
     excitation), i_ref from the static torque-to-current curve of those angles. Needs an env
     made with ``theta_off_deg=16`` (:attr:`env_kwargs`); ``tables`` default to the shipped ones
-    of the preset ``paper_1hp_8_6``."""
+    of the env's preset."""
 
     env_kwargs = {"theta_off_deg": FIXED_ANGLES_DEG[1], "braking": True}
 
     def __init__(self, env, tables: ControlTables | None = None, omega_n: float = 10.0,
                  zeta: float = 1.0, preview: float = 0.0):
-        tables = load_control_tables() if tables is None else tables
+        tables = load_control_tables(plant=env.unwrapped.plant) if tables is None else tables
         _check_tables(env, tables)
         if abs(env.unwrapped.theta_off - FIXED_ANGLES_DEG[1]) > 1e-9:
             raise ValueError(f"FixedAnglePolicy needs an env with theta_off_deg="
@@ -284,7 +284,7 @@ class LookupTablePolicy(_SpeedPIPolicy):
 
     def __init__(self, env, tables: ControlTables | None = None, omega_n: float = 10.0,
                  zeta: float = 1.0, preview: float = 0.0):
-        tables = load_control_tables() if tables is None else tables
+        tables = load_control_tables(plant=env.unwrapped.plant) if tables is None else tables
         _check_tables(env, tables)
         if abs(env.unwrapped.theta_off - tables.proposed.theta_off_deg) > 1e-9:
             raise ValueError(f"LookupTablePolicy needs an env with theta_off_deg="

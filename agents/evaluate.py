@@ -431,7 +431,7 @@ def make_policy(spec, env: gym.Env | None, tables=None):
     agent), a model file or run folder (:func:`find_model`), an object with ``predict`` or a
     callable. A baseline serves its commands from ``tables``
     (:class:`~ev_srm_env.steady_state.ControlTables` of the env's plant; default the shipped
-    ones of the default preset)."""
+    ones of the env's preset)."""
     name = baseline_name(spec)
     if name:
         if tables is None:

@@ -168,7 +168,7 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
                                         _under(top["f"], 0.98 * 0.6)],
                         f"top speed over 3.5–7 s {top['l']:.3f} vs {top['f']:.3f} m/s"))
 
-    # the first acceleration: both at the 6 A limit from rest
+    # the first acceleration: both at the current limit from rest
     k0, k1 = _at(fc, 1.0), _at(fc, 1.0 + min(t98_f[0.3], t98_l[0.3]))
     torque = {name: float(np.mean(r["t_e_mean"][k0:k1])) for name, r in (("f", fc), ("l", lc))}
     peak = {name: float(np.mean(r["i_ref"][k0:k1])) for name, r in (("f", fc), ("l", lc))}
@@ -180,7 +180,8 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
                          [_over(torque["l"], 1.1 * torque["f"]),
                           1e-9 + _under(peak["l"], peak["f"]), min(sweep_ratio) / 2.0 - 1.0],
                         f"first acceleration at i_ref {peak['l']:.2f} vs {peak['f']:.2f} A: mean "
-                        f"torque {torque['l']:.3f} vs {torque['f']:.3f} N·m; steady state at 6 A:"
+                        f"torque {torque['l']:.3f} vs {torque['f']:.3f} N·m; steady state at "
+                        f"{tables.fixed.i_ref[-1]:g} A:"
                         f" ×{sweep_ratio[0]:.1f} at 300 rpm, ×{sweep_ratio[1]:.1f} at 600 rpm"))
 
     dist = (met["lut", "paper_cycle"]["distance"], met["fixed", "paper_cycle"]["distance"])

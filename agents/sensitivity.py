@@ -16,16 +16,13 @@ import math
 from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
-import numpy as np
-
-from ev_srm_env.magnetics import static_torque
 from ev_srm_env.params import PlantParams, paper_1hp_8_6
 from ev_srm_env.plant import Plant
 from ev_srm_env.steady_state import (
-    DEFAULT_CURRENTS,
     ControlTables,
     build_control_tables,
     control_fingerprint,
+    fingerprint_matches,
     load_control_tables,
 )
 
@@ -90,29 +87,46 @@ STUDY = {
 """The study's parameters, one at a time around the default preset."""
 
 
+CALIBRATIONS: dict[str, dict[str, float]] = {
+    "paper_1hp_8_6": {},
+    "paper_8_6_arcs": {"arcs": 8.0, "u_dc": 15.5, "i_max": 8.0},
+}
+"""The calibrated presets as :data:`STUDY` values around the default preset (``--preset`` of
+``scripts/sensitivity.py``): :func:`params_for` of each is the preset (a test checks)."""
+
+
+def params_for(settings: Mapping[str, float]) -> PlantParams:
+    """The default preset with :data:`STUDY`'s parameters at ``settings``' values (the cruise
+    speed is a scenario's, not the plant's)."""
+    params = paper_1hp_8_6()
+    for key, v in settings.items():
+        _check_value(key, v)
+        apply = STUDY[key].apply
+        if apply is not None:
+            params = apply(params, v)
+    return params.check()
+
+
 def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
     """Control tables for ``params``: the shipped ones where the sweep does not depend on what
     moved (held-speed sweeps see neither the vehicle, the coupling nor the rotor friction: the
-    shipped tables with ``params``' fingerprint), else rebuilt, with the current grid up to the
-    limit and the torque commands past the proposed sweep's peak."""
+    shipped tables with ``params``' fingerprint), those the package ships for ``params`` (a
+    calibrated preset's), else built (:func:`~ev_srm_env.steady_state.build_control_tables`'
+    grids: the currents to the limit, the torque commands past the proposed sweep's peak)."""
     if not rebuild:
         return load_control_tables()._replace(fingerprint=control_fingerprint(Plant(params)))
-    i_max = params.converter.i_max
-    currents = tuple(np.arange(0.5, i_max + 1e-9, 0.5).tolist())
-    if currents == DEFAULT_CURRENTS and params == paper_1hp_8_6():
-        return load_control_tables()
-    return _built_tables(params, currents)
+    return _built_tables(params)
 
 
 @functools.lru_cache(maxsize=8)
-def _built_tables(params: PlantParams, currents: tuple[float, ...]) -> ControlTables:
-    """Tables built for ``params`` (cached: a study's variants share them), with the torque
-    commands past the proposed sweep's peak: 1.3 × the static peak at the limit (4.1 against
-    3.3 N·m at the default's 6 A)."""
-    theta = np.linspace(0.0, params.motor.period, 721)
-    top = 1.3 * float(np.max(static_torque(theta, params.converter.i_max, params.motor)))
-    return build_control_tables(Plant(params), i_ref=currents,
-                                torque_cmd=tuple(0.1 * k for k in range(math.ceil(top * 10) + 1)))
+def _built_tables(params: PlantParams) -> ControlTables:
+    """Tables for ``params``, the shipped ones where there are (cached: a study's variants
+    share them)."""
+    plant = Plant(params)
+    shipped = load_control_tables(plant=plant)
+    if fingerprint_matches(plant, shipped.fingerprint):
+        return shipped
+    return build_control_tables(plant)
 
 
 def study_values(name: str, around: Mapping[str, float] | None = None) -> tuple[float, ...]:
@@ -143,14 +157,7 @@ def run_variant(name: str, value: float, seeds=(0,),
     15.0}``) and the default preset's elsewhere, on the first of ``seeds``."""
     settings = dict(around or {})
     settings[name] = value
-    for key, v in settings.items():
-        _check_value(key, v)
-    params = paper_1hp_8_6()
-    for key, v in settings.items():
-        apply = STUDY[key].apply
-        if apply is not None:
-            params = apply(params, v)
-    params = params.check()
+    params = params_for(settings)
     cruise = settings.get("cruise", CRUISE)
     rebuild = any(STUDY[k].tables and v != STUDY[k].default for k, v in settings.items())
     tables = tables_for(params, rebuild)

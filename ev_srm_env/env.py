@@ -441,8 +441,8 @@ class EVSRMEnv(gym.Env):
 
     def _init_servo(self, tables: ControlTables | None) -> None:
         """The torque mode's servo tables: the look-up table of ``tables`` (default: the
-        shipped ones), checked against this plant, θ_off and θ_on range."""
-        tables = load_control_tables() if tables is None else tables
+        shipped ones of this plant's preset), checked against this plant, θ_off and θ_on range."""
+        tables = load_control_tables(plant=self.plant) if tables is None else tables
         check_control_tables(self.plant, tables)
         if abs(self.theta_off - tables.proposed.theta_off_deg) > 1e-9:
             raise ValueError(f"action_mode='torque' serves the tables' θ_off = "

@@ -39,6 +39,29 @@ Default preset :func:`paper_1hp_8_6`
   (:func:`shaft_for_mode`), far above the ≈ 10 rad/s (1.6 Hz) speed loop and well damped; a
   coupling viscous drag (eq 10) of 1e-3 N·m·s/rad (assumed: 0.06 N·m, about 4 W, at 600 rpm).
 
+Preset :func:`paper_8_6_arcs`: the calibration on pole arcs
+--------------------------------------------------------------
+The default above needs half-pitch arcs (no flat inductance zone), which no real 8/6 machine has,
+and its claims fail at +10 % bus voltage. This preset is the same vehicle, drivetrain and
+magnetisation curve on a machine with pole arcs, recalibrated so that the paper's seven claims
+hold with margin:
+
+* Pole arcs β_s = 21°, β_r = 23°: inside Lawrenson's feasible triangle for an 8/6 machine
+  (β_s ≥ the 15° stroke so that the machine self-starts from any angle, β_r ≥ β_s,
+  β_s + β_r ≤ 60° the rotor pole pitch; P. J. Lawrenson et al., "Variable-speed switched
+  reluctance motors", IEE Proc. B 127(4), 1980), near its usual design point (β_s a little
+  over the stroke, β_r a little over β_s). They leave a flat unaligned zone of 8° either side of
+  θ = 0 and a 1° aligned plateau either side of 30°.
+* Bus voltage 15.5 V: assumed, chosen so that all seven claims hold with at least 9 % margin
+  (seed 0) from 0.9 × to 1.1 × that voltage, the control tables rebuilt at each
+  (``python scripts/sensitivity.py --preset paper_8_6_arcs``; ``tests/test_paper.py``). With the
+  flat zone the current rises faster after the fixed angles' 1° turn-on, so the voltage that
+  keeps the normal controller short of 0.6 m/s (claim 2) is lower than the default's 24 V.
+* Current limit 8 A: assumed, chosen so that claim 5 holds at ±10 % bus voltage on the sweep's
+  grid and on the interpolated crossings both (at 6 A it changes sign between neighbouring
+  voltages). The peak static torque is 6.3 N·m at 8 A (4.7 at 6 A, against the default's 3.3:
+  the same aligned curve reached over a shorter overlap ramp).
+
 Other presets (:func:`srm_6_4_3ph`, :func:`srm_12_8_3ph`) are illustrative machines of other
 topologies on the same vehicle; they are not calibrated to hardware.
 """
@@ -448,6 +471,14 @@ def paper_1hp_8_6() -> PlantParams:
     return PlantParams().check()
 
 
+def paper_8_6_arcs() -> PlantParams:
+    """The paper's vehicle on the default's 8/6 SRM with pole arcs 21°/23°, recalibrated: a
+    15.5 V bus and an 8 A limit (see the module docstring)."""
+    d = PlantParams()
+    motor = d.motor._replace(beta_s=math.radians(21.0), beta_r=math.radians(23.0))
+    return d._replace(motor=motor, converter=d.converter._replace(u_dc=15.5, i_max=8.0)).check()
+
+
 def srm_6_4_3ph() -> PlantParams:
     """An illustrative 3-phase 6/4 SRM (30° stroke) on the paper's vehicle; not calibrated."""
     motor = MotorParams(phases=3.0, stator_poles=6.0, rotor_poles=4.0, r_s=1.8, l_q=12e-3,
@@ -464,6 +495,7 @@ def srm_12_8_3ph() -> PlantParams:
 
 PRESETS: dict[str, Callable[[], PlantParams]] = {
     "paper_1hp_8_6": paper_1hp_8_6,
+    "paper_8_6_arcs": paper_8_6_arcs,
     "srm_6_4_3ph": srm_6_4_3ph,
     "srm_12_8_3ph": srm_12_8_3ph,
 }

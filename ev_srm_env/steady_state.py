@@ -105,10 +105,30 @@ cover an overshoot. Below 50 rpm the tables hold their 50 rpm values (the voltag
 act there)."""
 DEFAULT_THETA_ON_DEG = tuple(float(a) for a in range(-15, 11))
 """Turn-on angles (deg) of the proposed controller's sweep: the env's action range, 1° apart."""
-DEFAULT_CURRENTS = tuple(0.5 * k for k in range(1, 13))
-"""Current references (A): 0.5 … 6 A, the converter limit."""
-DEFAULT_TORQUE_CMD = tuple(0.1 * k for k in range(0, 43))
-"""Torque commands (N·m) of the look-up table: 0 … 4.2, past the 4.1 N·m peak at 6 A."""
+CURRENT_STEP_A = 0.5
+"""Step (A) of the sweeps' current references, from one step to the converter's limit."""
+TORQUE_STEP_NM = 0.1
+"""Step (N·m) of the look-up table's torque commands, from 0 to one step past the proposed
+sweep's largest torque."""
+
+
+def currents_to_limit(i_max: float) -> tuple[float, ...]:
+    """The sweeps' current references (A): :data:`CURRENT_STEP_A` steps up to the converter
+    limit ``i_max`` (A), the limit itself last (0.5 … 6 A at the default's 6 A)."""
+    n = math.floor(i_max / CURRENT_STEP_A + 1e-9)
+    steps = [CURRENT_STEP_A * k for k in range(1, n + 1)]
+    return tuple(steps if steps and abs(steps[-1] - i_max) < 1e-9 else steps + [float(i_max)])
+
+
+def torque_commands_past(peak: float) -> tuple[float, ...]:
+    """The look-up table's torque commands (N·m): :data:`TORQUE_STEP_NM` steps from 0 to one
+    step past ``peak`` (N·m), the proposed sweep's largest torque (0 … 4.2 at the default's
+    4.13 N·m)."""
+    return tuple(TORQUE_STEP_NM * k for k in range(math.floor(peak / TORQUE_STEP_NM) + 2))
+
+
+DEFAULT_CURRENTS = currents_to_limit(ConverterParams().i_max)
+"""Current references (A) of the default preset: 0.5 … 6 A, the converter limit."""
 
 
 class TurnOnTable(NamedTuple):
@@ -302,13 +322,16 @@ def check_control_tables(plant: Plant, tables: ControlTables) -> None:
 
 
 def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RPM,
-                         theta_on_deg=DEFAULT_THETA_ON_DEG, i_ref=DEFAULT_CURRENTS,
-                         torque_cmd=DEFAULT_TORQUE_CMD,
+                         theta_on_deg=DEFAULT_THETA_ON_DEG, i_ref=None, torque_cmd=None,
                          progress: Callable[[int, int], None] | None = None) -> ControlTables:
     """Run the four sweeps of :class:`ControlTables` on ``plant`` (default preset
-    ``paper_1hp_8_6``) and select the look-up table. ``progress(done, total)`` counts speeds
-    over all four sweeps."""
+    ``paper_1hp_8_6``) and select the look-up table. ``i_ref`` (A) defaults to
+    :func:`currents_to_limit` of the plant's converter limit, ``torque_cmd`` (N·m) to
+    :func:`torque_commands_past` the proposed sweep's largest torque. ``progress(done,
+    total)`` counts speeds over all four sweeps."""
     plant = Plant() if plant is None else plant
+    if i_ref is None:
+        i_ref = currents_to_limit(plant.params.converter.i_max)
     speeds = np.asarray(speed_rpm, dtype=float)
     period = math.degrees(plant.params.motor.period)
     on_f, off_f = FIXED_ANGLES_DEG
@@ -324,6 +347,8 @@ def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RP
 
     fixed, fixed_brake, proposed, proposed_brake = (
         sweep(plant, speeds, ons, i_ref, off, progress=tick) for ons, off in jobs)
+    if torque_cmd is None:
+        torque_cmd = torque_commands_past(float(np.max(proposed.torque)))
     return ControlTables(fixed, fixed_brake, proposed, proposed_brake,
                          select_turn_on(proposed, torque_cmd), control_fingerprint(plant))
 
@@ -365,15 +390,40 @@ def save_control_tables(path, tables: ControlTables, command: str = "") -> None:
     np.savez_compressed(path, **data)
 
 
-DEFAULT_TABLES_PATH = Path(__file__).parent / "data" / "control_tables_paper_1hp_8_6.npz"
+DATA_DIR = Path(__file__).parent / "data"
+
+
+def shipped_tables_path(preset: str) -> Path:
+    """Where the package ships the control tables of the preset ``preset``
+    (``data/control_tables_<preset>.npz``, rebuilt by ``python scripts/build_lut.py --preset
+    NAME --out PATH``); the file need not exist."""
+    return DATA_DIR / f"control_tables_{preset}.npz"
+
+
+DEFAULT_TABLES_PATH = shipped_tables_path("paper_1hp_8_6")
 """The shipped tables of the default preset, rebuilt by ``python scripts/build_lut.py``."""
 
 
-def load_control_tables(path=None) -> ControlTables:
-    """Read tables written by :func:`save_control_tables` (default: the shipped ones of the
-    preset ``paper_1hp_8_6``). Raises ``ValueError`` naming a missing array, or the field of
-    implausible values (:func:`check_table_values`), at load rather than at the first use."""
-    path = DEFAULT_TABLES_PATH if path is None else Path(path)
+def _shipped_for(plant: Plant) -> Path:
+    """The shipped tables built for ``plant`` (the file of :func:`shipped_tables_path` whose
+    fingerprint is the plant's), else the default preset's, which
+    :func:`check_control_tables` then refuses with the remedy."""
+    for path in sorted(DATA_DIR.glob("control_tables_*.npz")):
+        with np.load(path, allow_pickle=False) as z:
+            if "fingerprint" in z and fingerprint_matches(plant, z["fingerprint"]):
+                return path
+    return DEFAULT_TABLES_PATH
+
+
+def load_control_tables(path=None, plant: Plant | None = None) -> ControlTables:
+    """Read tables written by :func:`save_control_tables`: ``path``, or with none the shipped
+    ones built for ``plant`` (any preset the package ships tables for; with no plant, or none
+    shipped for it, those of the default preset ``paper_1hp_8_6``). Raises ``ValueError``
+    naming a missing array, or the field of implausible values (:func:`check_table_values`),
+    at load rather than at the first use."""
+    if path is None:
+        path = DEFAULT_TABLES_PATH if plant is None else _shipped_for(plant)
+    path = Path(path)
     with np.load(path, allow_pickle=False) as z:
         def part(cls, name):
             try:

@@ -4,6 +4,7 @@ one at a time around the default preset (:mod:`agents.sensitivity`).
 
     python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, 3–5 min
     python scripts/sensitivity.py --only u_dc cruise
+    python scripts/sensitivity.py --preset paper_8_6_arcs --out results/sensitivity_paper_8_6_arcs
     python scripts/sensitivity.py --around arcs=8 u_dc=15 --out /tmp/candidate   # a candidate
 
 A claim's margin (:attr:`agents.paper.Claim.margin`) is the smallest share by which its
@@ -22,7 +23,7 @@ from pathlib import Path
 
 
 def main(argv=None) -> int:
-    from agents.sensitivity import STUDY
+    from agents.sensitivity import CALIBRATIONS, STUDY
 
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -31,9 +32,14 @@ def main(argv=None) -> int:
     ap.add_argument("--around", nargs="+", default=[], metavar="NAME=VALUE",
                     help="study around a candidate calibration: these parameters at these "
                          "values instead of the default preset's (e.g. arcs=8 u_dc=15)")
+    ap.add_argument("--preset", choices=sorted(CALIBRATIONS), default=None,
+                    help="study around this calibrated preset (its values of the study's "
+                         "parameters, agents.sensitivity.CALIBRATIONS)")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     args = ap.parse_args(argv)
-    around: dict[str, float] = {}
+    if args.preset is not None and args.around:
+        ap.error("--preset and --around: give one of them")
+    around: dict[str, float] = dict(CALIBRATIONS[args.preset]) if args.preset else {}
     for item in args.around:
         name, _, value = item.partition("=")
         if name not in STUDY:
@@ -60,8 +66,11 @@ def main(argv=None) -> int:
             w.writerow([name, value] + [f"{m:.6g}" for m in margins])
     base = ("the default preset" if not around else "the default preset with "
             + ", ".join(f"{k} = {v:g}" for k, v in around.items()))
+    if args.preset:
+        base = f"the preset {args.preset} (the default with " + base.partition(" with ")[2] + ")"
     command = " ".join(["python scripts/sensitivity.py"] + (["--around", *args.around]
                                                             if args.around else [])
+                       + (["--preset", args.preset] if args.preset else [])
                        + (["--only", *args.only] if args.only != list(STUDY) else []))
     lines = ["# The paper's claims against the calibration", "",
              f"Each claim's margin (%; > 0 holds) with one parameter moved from {base} (its "
@@ -84,12 +93,12 @@ def main(argv=None) -> int:
         lines += ["", "All seven hold at " + (", ".join(f"{v:g}" for v in holding)
                                               if holding else "none of these values") + ".", ""]
     (args.out / "sensitivity.md").write_text("\n".join(lines) + "\n")
-    figure(rows, args.only, args.out / "sensitivity.png", around)
+    figure(rows, args.only, args.out / "sensitivity.png", around, args.preset)
     print(f"wrote {args.out}/sensitivity.{{csv,md,png}} in {time.perf_counter() - t0:.0f} s")
     return 0
 
 
-def figure(rows, names, path: Path, around=None) -> None:
+def figure(rows, names, path: Path, around=None, preset: str | None = None) -> None:
     """One panel per parameter: the seven margins against its value, the default (or the
     candidate's, ``around``) marked."""
     import matplotlib
@@ -115,8 +124,9 @@ def figure(rows, names, path: Path, around=None) -> None:
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("margin (%, clipped to −30 … 60)")
     axes[0][-1].legend(fontsize=7, loc="upper right")
-    fig.suptitle("The paper's claims against the calibration (> 0: holds; dashed: the default)",
-                 fontsize=9)
+    fig.suptitle("The paper's claims against the calibration (> 0: holds; dashed: "
+                 + (f"{preset}'s value" if preset else "the default" if not around
+                    else "the candidate's value") + ")", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -287,3 +287,62 @@ def test_the_feed_forward_horizon_is_the_envs_first_preview_time():
     assert TwoDofPolicy.env_kwargs["preview_s"] == ff_preview(TUNED["lut_2dof"]["horizon"])
     with pytest.raises(ValueError, match="preview_s=\\(0.03, 0.2, 0.3\\)"):
         TwoDofPolicy(make_env("lut"), horizon=0.03)
+
+
+SHIPPED = sorted(p.stem.removeprefix("control_tables_")
+                 for p in DEFAULT_TABLES_PATH.parent.glob("control_tables_*.npz"))
+
+
+def test_the_package_ships_tables_for_the_calibrated_presets_only():
+    from ev_srm_env.params import PRESETS
+
+    assert SHIPPED == ["paper_1hp_8_6", "paper_8_6_arcs"]
+    assert set(SHIPPED) <= set(PRESETS)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", SHIPPED)
+def test_each_shipped_table_file_is_a_fresh_build_of_its_preset(preset):
+    """``build_lut.py --preset NAME`` rebuilds ``data/control_tables_NAME.npz``: the same grids
+    (currents to the limit, torque commands past the proposed peak), the same selection, the
+    same sweep at 300 rpm; and a plant of that preset finds the file by itself."""
+    from ev_srm_env.params import get_preset
+    from ev_srm_env.steady_state import currents_to_limit, shipped_tables_path, torque_commands_past
+
+    params = get_preset(preset)
+    plant = Plant(params)
+    tables = load_control_tables(shipped_tables_path(preset))
+    assert np.array_equal(tables.fingerprint, control_fingerprint(plant))
+    assert tuple(tables.proposed.i_ref) == currents_to_limit(params.converter.i_max)
+    assert tuple(tables.lut.torque_cmd) == torque_commands_past(tables.proposed.torque.max())
+    again = select_turn_on(tables.proposed, tables.lut.torque_cmd)
+    for a, b in zip(again, tables.lut, strict=True):
+        np.testing.assert_array_equal(a, b)
+    s = int(np.argmin(np.abs(tables.proposed.speed_rpm - 300.0)))
+    for res in tables[:4]:
+        fresh = sweep(plant, res.speed_rpm[s:s + 1], res.theta_on_deg, res.i_ref,
+                      res.theta_off_deg)
+        np.testing.assert_allclose(fresh.torque[0], res.torque[s], rtol=1e-6, atol=1e-9)
+    found = load_control_tables(plant=plant)
+    np.testing.assert_array_equal(found.lut.i_ref, tables.lut.i_ref)
+
+
+def test_the_env_and_baselines_find_a_presets_shipped_tables_and_refuse_a_plant_without():
+    """With no tables given, the torque mode and the paper's controllers serve the shipped
+    tables of the env's preset (to 8 A, reaching 3.82 N·m, for ``paper_8_6_arcs``); a preset
+    the package ships none for is refused with the remedy, not served the default's."""
+    from ev_srm_env.env import EVSRMEnv
+    from ev_srm_env.params import get_preset
+
+    params = get_preset("paper_8_6_arcs")
+    env = EVSRMEnv(params=params, scenario="paper_cycle", action_mode="torque", braking=True)
+    found = load_control_tables(plant=env.plant)
+    assert found.proposed.i_ref[-1] == 8.0  # the default's stop at 6 A
+    assert env.t_cmd_max == pytest.approx(float(found.lut.torque.max()))
+    assert abs(env.t_cmd_max - float(load_control_tables().lut.torque.max())) > 0.1
+    metrics, _ = evaluate("lut", "paper_cycle", seeds=(0,), env_kwargs={"params": params})
+    assert metrics["faults"] == 0 and metrics["rmse"] < 0.05
+    for policy in ("fixed", "lut"):
+        with pytest.raises(ValueError, match="build them for it"):
+            make_policy(policy, make_env(policy, "paper_cycle",
+                                         params=get_preset("srm_6_4_3ph")))

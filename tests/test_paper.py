@@ -1,4 +1,5 @@
-"""The paper's seven claims (sections 3.1, 3.2) hold with the default preset.
+"""The paper's seven claims (sections 3.1, 3.2) hold with the default preset, and with the
+pole-arc preset ``paper_8_6_arcs`` from 0.9 to 1.1 × its bus voltage.
 
 Each test fails if the model stops reproducing its claim; ``Claim.evidence`` says by how much.
 """
@@ -60,3 +61,46 @@ def test_claim_5s_margin_is_the_sweep_grids():
     assert constant_power_ratio(proposed, interpolate=True) == pytest.approx(3.97, abs=0.01)
     assert constant_power_ratio(fixed, interpolate=True) == pytest.approx(2.13, abs=0.01)
     assert grid >= 2.0 > exact > 1.8
+
+
+# The preset recalibrated on pole arcs (issue 15): the claims hold with margin, not at an edge.
+ARCS = "paper_8_6_arcs"
+MARGIN = 0.05  # the least margin asserted; measured: 9 % (claim 2 at 1.1 × the bus voltage)
+
+
+def _weak(claims):
+    return [(c.number, round(c.margin, 3), c.evidence) for c in claims if c.margin < MARGIN]
+
+
+@pytest.mark.parametrize("factor", [0.9, 1.0, 1.1])
+def test_the_pole_arc_preset_holds_every_claim_with_margin_at_10_percent_bus_voltage(factor):
+    """``paper_8_6_arcs`` (arcs 21°/23°, 15.5 V, 8 A) with its bus at 0.9, 1 and 1.1 × 15.5 V,
+    the control tables rebuilt at each: every claim by at least 5 %, and claim 5 on the
+    interpolated crossings too (where the default misses by 7 %)."""
+    from agents.paper import constant_power_ratio, power_envelopes
+    from agents.sensitivity import CALIBRATIONS, params_for, run_variant
+
+    around = dict(CALIBRATIONS[ARCS])
+    around["u_dc"] = round(around["u_dc"] * factor, 6)
+    claims = run_variant("u_dc", around["u_dc"], around=around)
+    assert not _weak(claims)
+    proposed, fixed = power_envelopes(params_for(around))
+    exact = (constant_power_ratio(proposed, interpolate=True)
+             / constant_power_ratio(fixed, interpolate=True))
+    assert exact > 2.0 * (1 + MARGIN)
+
+
+def test_the_pole_arc_preset_holds_every_claim_for_every_seed_and_cruise_speeds_around():
+    """At its own bus voltage, with its shipped tables: seeds 1 and 2 (other initial rotor
+    angles), and ``paper_braking`` cruising at 0.30 and 0.46 m/s instead of Table 2's 0.38."""
+    from ev_srm_env.params import get_preset
+    from ev_srm_env.plant import Plant
+
+    params = get_preset(ARCS)
+    tables = load_control_tables(plant=Plant(params))
+    runs = run_experiments(seeds=(1, 2), params=params, tables=tables)
+    for n in range(2):
+        assert not _weak(check_claims(runs, tables, n, params=params)), n
+    for cruise in (0.30, 0.46):
+        runs = run_experiments(seeds=(0,), params=params, tables=tables, cruise=cruise)
+        assert not _weak(check_claims(runs, tables, cruise=cruise, params=params)), cruise

@@ -22,9 +22,24 @@ def test_shaft_mode_is_well_damped_and_far_above_the_speed_loop(params):
 def test_default_preset_is_the_defaults_and_topologies_are_parameters():
     assert P.paper_1hp_8_6() == P.PlantParams()
     strokes = {name: math.degrees(P.get_preset(name).motor.stroke) for name in P.PRESETS}
-    assert strokes == pytest.approx({"paper_1hp_8_6": 15.0, "srm_6_4_3ph": 30.0,
-                                     "srm_12_8_3ph": 15.0})
+    assert strokes == pytest.approx({"paper_1hp_8_6": 15.0, "paper_8_6_arcs": 15.0,
+                                     "srm_6_4_3ph": 30.0, "srm_12_8_3ph": 15.0})
     assert P.get_preset("srm_6_4_3ph").motor.phases == 3
+
+
+def test_the_pole_arc_preset_is_the_default_with_its_arcs_bus_and_limit():
+    """Only what its docstring says moves: arcs 21°/23° (inside Lawrenson's feasible triangle:
+    β_s ≥ the stroke, β_r ≥ β_s, β_s + β_r ≤ the rotor pole pitch), 15.5 V, 8 A."""
+    d, a = P.paper_1hp_8_6(), P.get_preset("paper_8_6_arcs")
+    beta_s, beta_r = (math.degrees(x) for x in a.motor.pole_arcs)
+    assert (beta_s, beta_r) == pytest.approx((21.0, 23.0))
+    assert math.degrees(a.motor.stroke) <= beta_s <= beta_r
+    assert beta_s + beta_r <= math.degrees(a.motor.period)
+    assert (a.converter.u_dc, a.converter.i_max) == (15.5, 8.0)
+    assert a.motor._replace(beta_s=0.0, beta_r=0.0) == d.motor
+    assert a.converter._replace(u_dc=d.converter.u_dc, i_max=d.converter.i_max) == d.converter
+    assert (a.vehicle, a.drivetrain, a.sim, a.losses) == (d.vehicle, d.drivetrain, d.sim,
+                                                           d.losses)
 
 
 @pytest.mark.parametrize("sub, field, value", [

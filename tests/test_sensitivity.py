@@ -94,3 +94,25 @@ def test_the_script_refuses_a_bad_candidate_by_name(around, message, capsys):
     with pytest.raises(SystemExit) as err:
         sensitivity.main(["--around", *around])
     assert err.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_each_calibration_is_its_preset():
+    """``--preset NAME`` studies around ``CALIBRATIONS[NAME]``: those study values applied to
+    the default preset are the preset itself, field for field."""
+    from agents.sensitivity import CALIBRATIONS, params_for
+    from ev_srm_env.params import PRESETS, get_preset
+
+    assert set(CALIBRATIONS) <= set(PRESETS)
+    for name, settings in CALIBRATIONS.items():
+        assert params_for(settings) == get_preset(name), name
+
+
+def test_a_preset_and_a_candidate_are_not_studied_at_once():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = subprocess.run([sys.executable, "scripts/sensitivity.py", "--preset", "paper_8_6_arcs",
+                          "--around", "u_dc=15"], capture_output=True, text=True,
+                         cwd=Path(__file__).parents[1])
+    assert out.returncode == 2 and "give one of them" in out.stderr

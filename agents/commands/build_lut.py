@@ -3,13 +3,17 @@
     ev-srm-build-lut            # writes results/control_tables_paper_1hp_8_6.npz
     ev-srm-build-lut --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz   # replaces the
                                 # shipped tables (in a checkout: what a maintainer does)
+    ev-srm-build-lut --preset paper_8_6_arcs --out ev_srm_env/data/control_tables_paper_8_6_arcs.npz
 
 (``python scripts/build_lut.py`` is the same command.)
 
 Four steady-state sweeps at constant speed (:func:`ev_srm_env.steady_state.build_control_tables`):
 θ_on = 1°/θ_off = 16° (the fixed-angle controller's torque-to-current curve) and θ_on from −15° to
 10° at θ_off = 25° (the proposed controller), each also mirrored for braking. Then the table
-picks, for each speed and torque command, the θ_on and i_ref with the least RMS current. Writes
+picks, for each speed and torque command, the θ_on and i_ref with the least RMS current; the
+currents run in 0.5 A steps to the preset's limit, the torque commands in 0.1 N·m steps past the
+proposed sweep's peak. The env and the baselines find the shipped tables of a preset by its
+plant (``ev_srm_env.steady_state.load_control_tables(plant=...)``). Writes
 ``--figure`` (``results/lut.png`` in the current directory by default: the table, and the
 torque/power envelope of both angle sets) and prints the sweep time.
 """
@@ -25,15 +29,16 @@ import numpy as np
 
 from agents.commands.common import add_quiet, make_parser, progress
 from ev_srm_env import Plant
+from ev_srm_env.params import PRESETS, get_preset
 from ev_srm_env.steady_state import (
-    DEFAULT_TABLES_PATH,
     build_control_tables,
     envelope,
     save_control_tables,
+    shipped_tables_path,
 )
 
 
-def plot(tables, path: Path) -> None:
+def plot(tables, path: Path, i_max: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -54,7 +59,7 @@ def plot(tables, path: Path) -> None:
         torque, power = envelope(res)
         ax[2].plot(res.speed_rpm, torque, label=f"torque, {label}")
         ax[2].plot(res.speed_rpm, power / 25, "--", label=f"power/25 W, {label}")
-    ax[2].set(title="envelope at the 6 A limit", xlabel="motor speed (rpm)", ylabel="N·m")
+    ax[2].set(title=f"envelope at the {i_max:g} A limit", xlabel="motor speed (rpm)", ylabel="N·m")
     ax[2].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -63,18 +68,22 @@ def plot(tables, path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = make_parser(__doc__)
-    ap.add_argument("--out", type=Path, default=Path("results") / DEFAULT_TABLES_PATH.name,
-                    help="NPZ file to write (the shipped tables are "
-                         "ev_srm_env/data/control_tables_paper_1hp_8_6.npz)")
+    ap.add_argument("--preset", default="paper_1hp_8_6", choices=sorted(PRESETS),
+                    help="the plant (default: the default preset)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="NPZ file to write (default results/control_tables_<preset>.npz; the "
+                         "shipped tables are ev_srm_env/data/control_tables_<preset>.npz)")
     ap.add_argument("--figure", default=str(Path("results") / "lut.png"),
                     help="figure of the table and envelopes ('' for none)")
     add_quiet(ap)
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = Path("results") / shipped_tables_path(args.preset).name
     if args.out.suffix != ".npz":
         ap.error(f"--out: an .npz file, got {str(args.out)!r}")
     if args.figure and Path(args.figure).suffix.lower() not in (".png", ".pdf", ".svg"):
         ap.error(f"--figure: a .png, .pdf or .svg file or '', got {args.figure!r}")
-    plant = Plant()
+    plant = Plant(get_preset(args.preset))
     plant.step(0.0, 0.1, 1.0, 10)  # compile (or load the cache) before timing
     bar = progress(1, "steady-state sweep", args.quiet, unit="speed")
     shown = [0]
@@ -97,6 +106,6 @@ def main(argv=None) -> int:
     if args.figure:
         figure = Path(args.figure)
         figure.parent.mkdir(parents=True, exist_ok=True)
-        plot(tables, figure)
+        plot(tables, figure, plant.params.converter.i_max)
         print(f"wrote {figure}")
     return 0

@@ -2,6 +2,7 @@
 
     ev-srm-reproduce                 # the main job of scripts/demo.sh
     ev-srm-reproduce --out . --seeds 0   # (= python scripts/reproduce_paper.py …)
+    ev-srm-reproduce --preset paper_8_6_arcs --out results/paper_8_6_arcs   # the pole-arc preset
 
 Runs the normal (fixed-angle) and the proposed (look-up-table) controller of
 :mod:`agents.baselines` on ``paper_cycle`` and ``paper_braking`` for three seeds (the initial
@@ -12,8 +13,9 @@ rotor angle), then writes under ``--out`` (``results/`` in the current directory
 * ``paper_metrics.md`` / ``.csv``: the evaluation metrics, averaged over the seeds;
 * ``paper_claims.md``: the paper's seven claims, each with the numbers that decide it.
 
-The tables are the shipped ones (``python scripts/build_lut.py`` rebuilds them). Exits with
-status 1 if a claim does not hold.
+``--preset`` runs them on another preset the package ships control tables for. The tables are
+the shipped ones (``python scripts/build_lut.py`` rebuilds them). Exits with status 1 if a claim
+does not hold.
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ import numpy as np
 from agents.commands.common import add_quiet, make_parser, progress
 from agents.evaluate import write_table
 from agents.paper import POLICIES, SCENARIOS, check_claims, run_experiments, waveform
-from ev_srm_env.steady_state import envelope, load_control_tables
+from ev_srm_env.params import PRESETS, get_preset
+from ev_srm_env.plant import Plant
+from ev_srm_env.steady_state import envelope, fingerprint_matches, load_control_tables
 
 STYLE = {"fixed": dict(color="tab:blue", label="normal (1°/16°)"),
          "lut": dict(color="tab:red", label="proposed (LUT, 25°)")}
@@ -59,7 +63,7 @@ def _time_panels(ax, recs, scenario):
                 a.axvspan(t0, t1, color="k", alpha=shade, lw=0)
 
 
-def figure_cycle(recs, tables, path: Path) -> None:
+def figure_cycle(recs, tables, path: Path, plant: Plant | None = None) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(5, 2, figsize=(11, 15))
@@ -74,13 +78,14 @@ def figure_cycle(recs, tables, path: Path) -> None:
         r = recs[pol]
         ax[5].plot(r["omega_m"] * 30 / np.pi, r["t_e_mean"], ".", ms=1.5,
                    color=STYLE[pol]["color"], alpha=0.4)
-    ax[5].set(title="(f) motor torque and power vs speed (6 A envelope; dots: the cycle)",
+    ax[5].set(title=f"(f) motor torque and power vs speed ({tables.fixed.i_ref[-1]:g} A envelope; "
+                    "dots: the cycle)",
               xlabel="motor speed (rpm)", ylabel="N·m", ylim=(-0.5, 4.5))
     ax[5].legend(fontsize=6)
     for slot, (t, label) in ((6, (3.0, "low speed, t = 3 s")), (8, (6.0, "high speed, t = 6 s"))):
         for j, pol in enumerate(("fixed", "lut")):
             a = ax[slot + j]
-            tr = waveform(recs[pol], t)
+            tr = waveform(recs[pol], t, plant)
             a.plot(tr[:, 0] * 1e3, tr[:, 5], color=STYLE[pol]["color"], label="phase 1 current")
             tw = a.twinx()
             tw.plot(tr[:, 0] * 1e3, tr[:, 9], color="0.5", lw=0.6, label="phase 1 voltage")
@@ -114,24 +119,32 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
                     help="env seeds (the initial rotor angle); claims must hold for each, the "
                          "figures show the first")
+    ap.add_argument("--preset", default="paper_1hp_8_6", choices=sorted(PRESETS),
+                    help="the plant (default: the default preset); the package must ship its "
+                         "control tables")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     add_quiet(ap)
     args = ap.parse_args(argv)
     if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
         ap.error(f"--seeds: distinct seeds ≥ 0, got {args.seeds}")
+    params = get_preset(args.preset)
+    tables = load_control_tables(plant=Plant(params))
+    if not fingerprint_matches(Plant(params), tables.fingerprint):
+        ap.error(f"--preset {args.preset}: the package ships no control tables for it (build "
+                 f"them with python scripts/build_lut.py --preset {args.preset} --out "
+                 f"ev_srm_env/data/control_tables_{args.preset}.npz)")
     import matplotlib
 
     matplotlib.use("Agg")
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    tables = load_control_tables()
     bar = progress(len(POLICIES) * len(SCENARIOS) * len(args.seeds) + 2, "paper experiments",
                    args.quiet)
-    runs = run_experiments(seeds=args.seeds, progress=bar)
+    runs = run_experiments(seeds=args.seeds, progress=bar, params=params, tables=tables)
     t_run = time.perf_counter() - t0
     rows = [(POLICIES[pol], sc, m) for (pol, sc), (m, _) in runs.items()]
     print(write_table(rows, args.out / "paper_metrics.md", args.out / "paper_metrics.csv"))
-    per_seed = [check_claims(runs, tables, n) for n in range(len(args.seeds))]
+    per_seed = [check_claims(runs, tables, n, params=params) for n in range(len(args.seeds))]
     claims = [c._replace(holds=all(s[n].holds for s in per_seed),
                          margin=min(s[n].margin for s in per_seed))
               for n, c in enumerate(per_seed[0])]
@@ -144,7 +157,7 @@ def main(argv=None) -> int:
     first = {sc: {pol: recs[0] for (pol, s), (_, recs) in runs.items() if s == sc}
              for sc in ("paper_cycle", "paper_braking")}
     bar.set_description("figures")
-    figure_cycle(first["paper_cycle"], tables, args.out / "paper_cycle.png")
+    figure_cycle(first["paper_cycle"], tables, args.out / "paper_cycle.png", Plant(params))
     bar.update(1)
     figure_braking(first["paper_braking"], args.out / "paper_braking.png")
     bar.update(1)
