@@ -22,8 +22,8 @@ from ev_srm_env.steady_state import (
     ControlTables,
     build_control_tables,
     control_fingerprint,
-    fingerprint_matches,
     load_control_tables,
+    shipped_tables_for,
 )
 
 from .paper import CRUISE, Claim, check_claims, run_experiments
@@ -88,11 +88,11 @@ STUDY = {
 
 
 CALIBRATIONS: dict[str, dict[str, float]] = {
-    "paper_1hp_8_6": {},
     "paper_8_6_arcs": {"arcs": 8.0, "u_dc": 15.5, "i_max": 8.0},
 }
-"""The calibrated presets as :data:`STUDY` values around the default preset (``--preset`` of
-``scripts/sensitivity.py``): :func:`params_for` of each is the preset (a test checks)."""
+"""The calibrated presets other than the default, as :data:`STUDY` values around the default
+preset (``--preset`` of ``scripts/sensitivity.py``): :func:`params_for` of each is the preset (a
+test checks)."""
 
 
 def params_for(settings: Mapping[str, float]) -> PlantParams:
@@ -123,9 +123,8 @@ def _built_tables(params: PlantParams) -> ControlTables:
     """Tables for ``params``, the shipped ones where there are (cached: a study's variants
     share them)."""
     plant = Plant(params)
-    shipped = load_control_tables(plant=plant)
-    if fingerprint_matches(plant, shipped.fingerprint):
-        return shipped
+    if shipped_tables_for(plant) is not None:
+        return load_control_tables(plant=plant)
     return build_control_tables(plant)
 
 

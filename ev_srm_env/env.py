@@ -154,8 +154,9 @@ class EVSRMEnv(gym.Env):
     still supplies part of the loss).
 
     Defaults: θ_on from −15° (an advance before the unaligned position) to 10°, i_ref from 0 to
-    6 A. θ_off is 25° by default (the paper's proposed controller) and must be at least 1° past
-    the largest θ_on, so the window never closes.
+    the converter limit (6 A in the default preset). θ_off is 25° by default (the paper's
+    proposed controller) and must be at least 1° past the largest θ_on, so the window never
+    closes.
 
     ## Observation Space
 

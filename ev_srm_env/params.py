@@ -54,7 +54,8 @@ hold with margin:
   θ = 0 and a 1° aligned plateau either side of 30°.
 * Bus voltage 15.5 V: assumed, chosen so that all seven claims hold with at least 9 % margin
   (seed 0) from 0.9 × to 1.1 × that voltage, the control tables rebuilt at each
-  (``python scripts/sensitivity.py --preset paper_8_6_arcs``; ``tests/test_paper.py``). With the
+  (``python scripts/sensitivity.py --preset paper_8_6_arcs``; ``tests/test_paper.py`` asserts
+  5 %). With the
   flat zone the current rises faster after the fixed angles' 1° turn-on, so the voltage that
   keeps the normal controller short of 0.6 m/s (claim 2) is lower than the default's 24 V.
 * Current limit 8 A: assumed, chosen so that claim 5 holds at ±10 % bus voltage on the sweep's

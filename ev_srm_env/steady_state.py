@@ -114,7 +114,9 @@ sweep's largest torque."""
 
 def currents_to_limit(i_max: float) -> tuple[float, ...]:
     """The sweeps' current references (A): :data:`CURRENT_STEP_A` steps up to the converter
-    limit ``i_max`` (A), the limit itself last (0.5 … 6 A at the default's 6 A)."""
+    limit ``i_max`` (A, > 0), the limit itself last (0.5 … 6 A at the default's 6 A)."""
+    if not (math.isfinite(i_max) and i_max > 0):
+        raise ValueError(f"i_max must be a finite current > 0 A, got {i_max!r}")
     n = math.floor(i_max / CURRENT_STEP_A + 1e-9)
     steps = [CURRENT_STEP_A * k for k in range(1, n + 1)]
     return tuple(steps if steps and abs(steps[-1] - i_max) < 1e-9 else steps + [float(i_max)])
@@ -122,13 +124,11 @@ def currents_to_limit(i_max: float) -> tuple[float, ...]:
 
 def torque_commands_past(peak: float) -> tuple[float, ...]:
     """The look-up table's torque commands (N·m): :data:`TORQUE_STEP_NM` steps from 0 to one
-    step past ``peak`` (N·m), the proposed sweep's largest torque (0 … 4.2 at the default's
-    4.13 N·m)."""
-    return tuple(TORQUE_STEP_NM * k for k in range(math.floor(peak / TORQUE_STEP_NM) + 2))
-
-
-DEFAULT_CURRENTS = currents_to_limit(ConverterParams().i_max)
-"""Current references (A) of the default preset: 0.5 … 6 A, the converter limit."""
+    step past ``peak`` (N·m, finite, ≥ 0), the proposed sweep's largest torque (0 … 4.2 at the
+    default's 4.13 N·m)."""
+    if not (math.isfinite(peak) and peak >= 0):
+        raise ValueError(f"peak must be a finite torque ≥ 0 N·m, got {peak!r}")
+    return tuple(TORQUE_STEP_NM * k for k in range(math.floor(peak / TORQUE_STEP_NM + 1e-9) + 2))
 
 
 class TurnOnTable(NamedTuple):
@@ -404,25 +404,41 @@ DEFAULT_TABLES_PATH = shipped_tables_path("paper_1hp_8_6")
 """The shipped tables of the default preset, rebuilt by ``python scripts/build_lut.py``."""
 
 
-def _shipped_for(plant: Plant) -> Path:
-    """The shipped tables built for ``plant`` (the file of :func:`shipped_tables_path` whose
-    fingerprint is the plant's), else the default preset's, which
-    :func:`check_control_tables` then refuses with the remedy."""
+def shipped_tables_for(plant: Plant) -> Path | None:
+    """The shipped control-table file built for ``plant`` (the ``data/control_tables_*.npz``
+    whose fingerprint is the plant's, :func:`fingerprint_matches`), or None where the package
+    ships none for it. Raises ``ValueError`` naming a shipped file it cannot read."""
     for path in sorted(DATA_DIR.glob("control_tables_*.npz")):
-        with np.load(path, allow_pickle=False) as z:
-            if "fingerprint" in z and fingerprint_matches(plant, z["fingerprint"]):
-                return path
-    return DEFAULT_TABLES_PATH
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                fingerprint = z["fingerprint"] if "fingerprint" in z else None
+        except (OSError, ValueError) as err:
+            raise ValueError(f"{path}: unreadable control-table file ({err})") from None
+        if fingerprint is not None and fingerprint_matches(plant, fingerprint):
+            return path
+    return None
 
 
 def load_control_tables(path=None, plant: Plant | None = None) -> ControlTables:
-    """Read tables written by :func:`save_control_tables`: ``path``, or with none the shipped
-    ones built for ``plant`` (any preset the package ships tables for; with no plant, or none
-    shipped for it, those of the default preset ``paper_1hp_8_6``). Raises ``ValueError``
-    naming a missing array, or the field of implausible values (:func:`check_table_values`),
-    at load rather than at the first use."""
-    if path is None:
-        path = DEFAULT_TABLES_PATH if plant is None else _shipped_for(plant)
+    """Read tables written by :func:`save_control_tables`: from ``path``; or the shipped ones
+    built for ``plant`` (:func:`shipped_tables_for`); or, given neither, those of the default
+    preset ``paper_1hp_8_6``. Raises ``ValueError`` for both arguments at once, for a plant the
+    package ships no tables for (naming the remedy), for a missing array, or naming the field
+    of implausible values (:func:`check_table_values`), at load rather than at the first use."""
+    if path is not None and plant is not None:
+        raise ValueError("load_control_tables: give a path or a plant, not both")
+    if plant is not None:
+        path = shipped_tables_for(plant)
+        if path is None:
+            shipped = sorted(f.stem.removeprefix("control_tables_")
+                             for f in DATA_DIR.glob("control_tables_*.npz"))
+            raise ValueError(f"the package ships control tables for the presets {shipped} "
+                             f"only, none for this plant (another motor, converter, losses, dt "
+                             f"or magnetic tables): build them with ev_srm_env.steady_state."
+                             f"build_control_tables(Plant(params)) (or python scripts/"
+                             f"build_lut.py --preset NAME) and pass them")
+    elif path is None:
+        path = DEFAULT_TABLES_PATH
     path = Path(path)
     with np.load(path, allow_pickle=False) as z:
         def part(cls, name):

@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     base = ("the default preset" if not around else "the default preset with "
             + ", ".join(f"{k} = {v:g}" for k, v in around.items()))
     if args.preset:
-        base = f"the preset {args.preset} (the default with " + base.partition(" with ")[2] + ")"
+        base = f"the preset {args.preset}, the default with " + base.partition(" with ")[2]
     command = " ".join(["python scripts/sensitivity.py"] + (["--around", *args.around]
                                                             if args.around else [])
                        + (["--preset", args.preset] if args.preset else [])

@@ -294,10 +294,9 @@ SHIPPED = sorted(p.stem.removeprefix("control_tables_")
 
 
 def test_the_package_ships_tables_for_the_calibrated_presets_only():
-    from ev_srm_env.params import PRESETS
+    from agents.sensitivity import CALIBRATIONS
 
-    assert SHIPPED == ["paper_1hp_8_6", "paper_8_6_arcs"]
-    assert set(SHIPPED) <= set(PRESETS)
+    assert SHIPPED == sorted({"paper_1hp_8_6", *CALIBRATIONS})
 
 
 @pytest.mark.slow
@@ -340,9 +339,29 @@ def test_the_env_and_baselines_find_a_presets_shipped_tables_and_refuse_a_plant_
     assert found.proposed.i_ref[-1] == 8.0  # the default's stop at 6 A
     assert env.t_cmd_max == pytest.approx(float(found.lut.torque.max()))
     assert abs(env.t_cmd_max - float(load_control_tables().lut.torque.max())) > 0.1
-    metrics, _ = evaluate("lut", "paper_cycle", seeds=(0,), env_kwargs={"params": params})
+    policy = LookupTablePolicy(make_env("lut", "paper_cycle", params=params))
+    np.testing.assert_array_equal(policy.motoring.i_ref, found.lut.i_ref)
+    for policy_name in ("fixed", "lut"):
+        with pytest.raises(ValueError, match="ships control tables for the presets"):
+            make_policy(policy_name, make_env(policy_name, "paper_cycle",
+                                              params=get_preset("srm_6_4_3ph")))
+    with pytest.raises(ValueError, match="a path or a plant, not both"):
+        load_control_tables(DEFAULT_TABLES_PATH, plant=env.plant)
+
+
+def test_an_unreadable_shipped_table_file_is_named(tmp_path, monkeypatch):
+    import ev_srm_env.steady_state as S
+
+    (tmp_path / "control_tables_broken.npz").write_bytes(b"not a zip")
+    monkeypatch.setattr(S, "DATA_DIR", tmp_path)
+    with pytest.raises(ValueError, match="control_tables_broken.npz: unreadable"):
+        S.load_control_tables(plant=Plant())
+
+
+@pytest.mark.slow
+def test_the_lut_controller_drives_the_pole_arc_preset_from_its_shipped_tables():
+    from ev_srm_env.params import get_preset
+
+    metrics, _ = evaluate("lut", "paper_cycle", seeds=(0,),
+                          env_kwargs={"params": get_preset("paper_8_6_arcs")})
     assert metrics["faults"] == 0 and metrics["rmse"] < 0.05
-    for policy in ("fixed", "lut"):
-        with pytest.raises(ValueError, match="build them for it"):
-            make_policy(policy, make_env(policy, "paper_cycle",
-                                         params=get_preset("srm_6_4_3ph")))

@@ -42,7 +42,8 @@ def _exit(module, argv, capsys) -> tuple[int, str, str]:
 @pytest.mark.parametrize("module, default", [
     (agents.train, "(default: sac)"), (evaluate, "(default: ['paper_cycle'])"),
     (compare, "(default: test)"), (reproduce, "(default: [0, 1, 2])"),
-    (build_lut, "(default: results/lut.png)"), (tune_baselines, "(default: results)"),
+    (build_lut, "default: results/lut.png, results/lut_<preset>.png"),
+    (tune_baselines, "(default: results)"),
     (tune, "(default: results/tune)"), (sweep, "(default: local)")])
 def test_help_shows_the_defaults(module, default, capsys):
     status, out, _ = _exit(module, ["--help"], capsys)

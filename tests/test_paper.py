@@ -75,7 +75,7 @@ def _weak(claims):
 @pytest.mark.parametrize("factor", [0.9, 1.0, 1.1])
 def test_the_pole_arc_preset_holds_every_claim_with_margin_at_10_percent_bus_voltage(factor):
     """``paper_8_6_arcs`` (arcs 21°/23°, 15.5 V, 8 A) with its bus at 0.9, 1 and 1.1 × 15.5 V,
-    the control tables rebuilt at each: every claim by at least 5 %, and claim 5 on the
+    the control tables rebuilt at 0.9 and 1.1 ×: every claim by at least 5 %, and claim 5 on the
     interpolated crossings too (where the default misses by 7 %)."""
     from agents.paper import constant_power_ratio, power_envelopes
     from agents.sensitivity import CALIBRATIONS, params_for, run_variant

@@ -73,12 +73,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="NPZ file to write (default results/control_tables_<preset>.npz; the "
                          "shipped tables are ev_srm_env/data/control_tables_<preset>.npz)")
-    ap.add_argument("--figure", default=str(Path("results") / "lut.png"),
-                    help="figure of the table and envelopes ('' for none)")
+    ap.add_argument("--figure", default=None,
+                    help="figure of the table and envelopes ('' for none; default: "
+                         "results/lut.png, results/lut_<preset>.png for another preset)")
     add_quiet(ap)
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = Path("results") / shipped_tables_path(args.preset).name
+    if args.figure is None:
+        args.figure = str(Path("results") / ("lut.png" if args.preset == "paper_1hp_8_6"
+                                             else f"lut_{args.preset}.png"))
     if args.out.suffix != ".npz":
         ap.error(f"--out: an .npz file, got {str(args.out)!r}")
     if args.figure and Path(args.figure).suffix.lower() not in (".png", ".pdf", ".svg"):

@@ -31,7 +31,7 @@ from agents.evaluate import write_table
 from agents.paper import POLICIES, SCENARIOS, check_claims, run_experiments, waveform
 from ev_srm_env.params import PRESETS, get_preset
 from ev_srm_env.plant import Plant
-from ev_srm_env.steady_state import envelope, fingerprint_matches, load_control_tables
+from ev_srm_env.steady_state import envelope, load_control_tables, shipped_tables_for
 
 STYLE = {"fixed": dict(color="tab:blue", label="normal (1°/16°)"),
          "lut": dict(color="tab:red", label="proposed (LUT, 25°)")}
@@ -128,11 +128,11 @@ def main(argv=None) -> int:
     if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
         ap.error(f"--seeds: distinct seeds ≥ 0, got {args.seeds}")
     params = get_preset(args.preset)
-    tables = load_control_tables(plant=Plant(params))
-    if not fingerprint_matches(Plant(params), tables.fingerprint):
+    if shipped_tables_for(Plant(params)) is None:
         ap.error(f"--preset {args.preset}: the package ships no control tables for it (build "
                  f"them with python scripts/build_lut.py --preset {args.preset} --out "
                  f"ev_srm_env/data/control_tables_{args.preset}.npz)")
+    tables = load_control_tables(plant=Plant(params))
     import matplotlib
 
     matplotlib.use("Agg")
