@@ -2,7 +2,10 @@
 
 * :data:`TRAIN`: the ``random`` scenario with all five randomisations (grade, extra load,
   angle shift, mass, wind), from seeds below :data:`TRAIN_SEED_LIMIT`. ``scripts/train.py``
-  refuses a seed whose sub-env seeds reach past it.
+  refuses a seed whose sub-env seeds reach past it. A run may train on less of it (``--randomize``
+  a subset or none, ``--random-drive`` for the profiles' make-up), recorded with the model
+  (``training.json``); the shipped agent trained on regulation-like drives with no
+  randomisation.
 * :data:`VALIDATION`: ``paper_cycle``, ``ece15`` and ``eudc``, and a block of random profiles
   (seeds 20 000 …, all five randomisations). Everything chosen (the training's model
   selection, checkpoints, reward weights and budgets, hyperparameters, the classical

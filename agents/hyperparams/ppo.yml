@@ -4,9 +4,10 @@
 #       --conf-file agents/hyperparams/ppo.yml --env-kwargs obs_version:2 \
 #       action_mode:"'torque'" braking:True torque_feedforward:True torque_kp:169.9 \
 #       torque_ki:212.4 torque_correction:0.5 preview_s:"(0.01, 0.2, 0.3)" \
-#       torque_shift_adaptive:True torque_ripple:True (and its reward_weights: docs/training.md)
-# (rl-zoo3 has neither the copper multiplier, the regulation-like drives (--random-drive) nor
-# the validation split's model selection of ev-srm-train: use it for those).
+#       torque_shift_adaptive:True torque_ripple:True randomize:"()" random_drive:1.0 (and its
+#       reward_weights: docs/training.md)
+# (rl-zoo3 has neither the copper multiplier nor the validation split's model selection of
+# ev-srm-train: use it for those).
 EVSRM-v1:
   n_timesteps: !!float 6.5e6
   policy: 'MlpPolicy'
