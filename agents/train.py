@@ -5,7 +5,7 @@
     ev-srm-train --algo ppo --timesteps 20000 --env-kwargs '{"episode_s": 10}'
 
 (``python scripts/train.py`` is the same command; the console command works from any folder.)
-The shipped agent's command is in the README (and in its ``training.json``). The
+The shipped agent's command is in docs/benchmark.md (and in its ``training.json``). The
 hyperparameters come from ``agents/hyperparams/<algo>.yml`` (package data; rl-zoo3's format,
 keyed by the env id; ``--conf-file`` for another). Training envs: the training split
 (:mod:`ev_srm_env.splits`): the ``random`` scenario with the domain randomisation of
