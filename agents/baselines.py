@@ -68,7 +68,7 @@ from ev_srm_env import _validate as V
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.kernels.control import ROLLBACK_SPEED as _KERNEL_ROLLBACK_SPEED
 from ev_srm_env.kernels.control import feedforward_torques, serve_torques, servo_limits_many
-from ev_srm_env.params import PlantParams, paper_1hp_8_6
+from ev_srm_env.params import PlantParams, get_preset
 from ev_srm_env.steady_state import (
     BRAKE_THETA_ON_DEG,
     FIXED_ANGLES_DEG,
@@ -547,16 +547,17 @@ def ffp_gain(omega_n: float, params: PlantParams | None = None, zeta: float = 1.
     """The proportional gain (N·m per m/s) of :class:`FeedforwardPPolicy` for the speed-loop
     bandwidth ``omega_n`` (rad/s): 2·ζ·ω_n·J_eq·GR/r (ζ = ``zeta``, 1 by default), with
     J_eq = J_m + k_m·m·(r/GR)² the inertia (kg·m²) seen at the motor shaft (eqs 9–11) of
-    ``params`` (the default preset if None)."""
+    ``params`` (``EVSRM-v1``'s, ``paper_1hp_8_6``, if None)."""
     omega_n = V.number("omega_n", omega_n, lo=0.0, lo_open=True, unit="rad/s")
     zeta = V.number("zeta", zeta, lo=0.0, lo_open=True)
     return round(2.0 * zeta * omega_n * _inertia_gain(params), 1)
 
 
 def _inertia_gain(params: PlantParams | None) -> float:
-    """J_eq·GR/r (N·m per m/s², the motor torque per vehicle acceleration) of ``params`` (the
-    default preset if None), J_eq = J_m + k_m·m·(r/GR)² at the motor shaft (eqs 9–11)."""
-    p = paper_1hp_8_6() if params is None else params
+    """J_eq·GR/r (N·m per m/s², the motor torque per vehicle acceleration) of ``params``
+    (``EVSRM-v1``'s, ``paper_1hp_8_6``, if None), J_eq = J_m + k_m·m·(r/GR)² at the motor
+    shaft (eqs 9–11)."""
+    p = get_preset("paper_1hp_8_6") if params is None else params
     return (p.motor.j_m + p.load_inertia) * p.drivetrain.gear_ratio / p.vehicle.r_wheel
 
 

@@ -55,7 +55,7 @@ from numba import njit
 
 from ev_srm_env.kernels import layout as L
 from ev_srm_env.kernels.vehicle import road_load
-from ev_srm_env.params import PlantParams
+from ev_srm_env.params import PlantParams, paper_1hp_8_6
 from ev_srm_env.plant import Plant
 from ev_srm_env.steady_state import PROPOSED_THETA_OFF_DEG, sweep
 
@@ -88,14 +88,15 @@ def torque_envelope(params: PlantParams | None = None, speed_rpm=ENVELOPE_RPM,
                     theta_off_deg: float = PROPOSED_THETA_OFF_DEG,
                     theta_on_step_deg: float = 2.5, currents=(1.0, 2.0, 3.0, 4.0, 5.0, 6.0),
                     braking: bool = True, periods_settle: int = 3) -> Envelope:
-    """The torque envelope (module docstring, step 1) of the plant with ``params`` (the default
-    preset if ``None``): speeds in rpm (> 0), shifts in deg (≥ 0, below a period), the env's
-    θ_on range (deg) on a ``theta_on_step_deg`` grid, ``theta_off_deg``, currents (A, within
-    the converter limit) and whether the braking window is offered (the env's ``braking``).
-    ``periods_settle``: the periods run before the one measured (at 770 rpm, θ_on = −10° and 6 A
-    the mean torque is 0.83, 0.95 and 0.97 N·m after 1, 3 and 8: the current of one stroke
-    outlasts the next turn-on at speed). Each torque range includes 0 (no current)."""
-    plant = Plant(params)
+    """The torque envelope (module docstring, step 1) of the plant with ``params``
+    (``EVSRM-v1``'s, the benchmark's ``paper_1hp_8_6``, if ``None``): speeds in rpm (> 0),
+    shifts in deg (≥ 0, below a period), the env's θ_on range (deg) on a ``theta_on_step_deg``
+    grid, ``theta_off_deg``, currents (A, within the converter limit) and whether the braking
+    window is offered (the env's ``braking``). ``periods_settle``: the periods run before the
+    one measured (at 770 rpm, θ_on = −10° and 6 A the mean torque is 0.83, 0.95 and 0.97 N·m
+    after 1, 3 and 8: the current of one stroke outlasts the next turn-on at speed). Each torque
+    range includes 0 (no current)."""
+    plant = Plant(paper_1hp_8_6() if params is None else params)
     period = math.degrees(plant.params.motor.period)
     speeds = np.asarray(speed_rpm, dtype=float)
     offsets = np.asarray(offset_deg, dtype=float)

@@ -36,7 +36,7 @@ from .evaluate import evaluate, evaluate_split
 if TYPE_CHECKING:
     from ev_srm_env.env import EVSRMEnv
 
-PROFILE_ARGS = ("episode_s", "control_dt", "params", "tables", "random_drive")
+PROFILE_ARGS = ("episode_s", "control_dt", "params", "preset", "tables", "random_drive")
 """Env arguments that shape the profiles and the plant, which a reference controller shares
 with the agent (its action interface and its preview times, which set a feed-forward's
 horizon, stay its own)."""

@@ -19,6 +19,7 @@ import inspect
 import json
 import math
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, cast
@@ -26,7 +27,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, cast
 import gymnasium as gym
 import numpy as np
 
-import ev_srm_env  # noqa: F401  (registers EVSRM-v0 and EVSRM-v1)
+import ev_srm_env  # noqa: F401  (registers EVSRM-v0, v1 and v2)
 from ev_srm_env.reference import Scenario
 
 from .baselines import BASELINES
@@ -37,7 +38,20 @@ if TYPE_CHECKING:
 
 ENV_ID = "EVSRM-v1"
 """The env the harness, the training and the shipped agent use (``EVSRM-v0`` observes three
-fields less; a model whose ``env_kwargs.json`` names no ``obs_version`` was trained on v0)."""
+fields less; a model whose ``env_kwargs.json`` names no ``obs_version`` was trained on v0): the
+benchmark's, on the preset ``paper_1hp_8_6`` its classical gains, ripple map and agent were
+made on. ``EVSRM-v2`` is v1 on the default preset; the harness runs it with
+``env_kwargs={"params": get_preset()}`` (as the paper experiments do)."""
+
+
+def make_benchmark_env(**env_kwargs) -> gym.Env:
+    """``gymnasium.make(ENV_ID, **env_kwargs)`` without Gymnasium's warning that a newer version
+    of the id exists: the harness and the training make ``EVSRM-v1`` on purpose (the
+    benchmark's plant), so the warning would only mislead."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r".*EVSRM-v1 is out of date",
+                                category=DeprecationWarning)
+        return gym.make(ENV_ID, **env_kwargs)
 SHIPPED_AGENT = Path(__file__).parent / "trained" / ENV_ID / "model.zip"
 """The trained agent shipped with the project (``"agent"`` in :func:`make_policy`); its
 ``training.json`` says how it was trained."""
@@ -74,7 +88,7 @@ def make_env(policy: str | type | None = None, scenario: str | Scenario = "paper
         cls = BASELINES[name]
     kwargs = dict(getattr(cls, "env_kwargs", {}))
     kwargs.update(env_kwargs)
-    return gym.make(ENV_ID, scenario=scenario, **kwargs)
+    return make_benchmark_env(scenario=scenario, **kwargs)
 
 
 LAYOUTS = {"ev-srm-env": "this project's (train.py, the shipped agent)",
@@ -350,7 +364,7 @@ class SB3Policy:
         """The frozen ``VecNormalize`` of the training, or None."""
 
     def _make_env(self) -> gym.Env:
-        env = gym.make(ENV_ID, **self.env_kwargs)
+        env = make_benchmark_env(**self.env_kwargs)
         return self.env_wrapper(env) if self.env_wrapper else env
 
     def _check_spaces(self) -> None:
@@ -386,7 +400,7 @@ class SB3Policy:
         if self.residual is not None:  # the statistics are of the agent's (augmented) obs
             from .vec_env import ResidualVecEnv
 
-            venv = ResidualVecEnv(venv, self.residual, gym.make(ENV_ID, **self.env_kwargs))
+            venv = ResidualVecEnv(venv, self.residual, make_benchmark_env(**self.env_kwargs))
         try:
             normalizer = VecNormalize.load(str(self.files.vecnormalize), venv)
         except (AssertionError, ValueError) as err:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ev_srm_env.params import PlantParams, paper_1hp_8_6
+from ev_srm_env.params import PlantParams, get_preset
 from ev_srm_env.steady_state import (
     DEFAULT_THETA_ON_DEG,
     FIXED_ANGLES_DEG,
@@ -63,6 +63,11 @@ def _under(a: float, b: float) -> float:
     return 1.0 - a / b
 
 
+def _secs(t: float) -> str:
+    """A time (s) for a claim's evidence: ``0.220 s``, or ``never`` for inf."""
+    return f"{t:.3f} s" if math.isfinite(t) else "never"
+
+
 def _claim(number: int, text: str, margins, evidence: str) -> Claim:
     margin = float(min(m if m == m else -math.inf for m in margins))  # NaN (inf/inf): fails
     return Claim(number, text, margin > 0.0, evidence, margin)
@@ -73,10 +78,12 @@ def run_experiments(seeds=(0,), progress=None, params=None, tables: ControlTable
     """Both baselines on both paper scenarios: ``{(policy, scenario): (metrics, records)}``.
     ``progress``: as :func:`agents.evaluate.evaluate`'s (told of each of the 4 × ``len(seeds)``
     episodes). A variant of the plant: its ``params`` (:class:`~ev_srm_env.params.PlantParams`)
-    with the control ``tables`` built for it, and ``paper_braking``'s ``cruise`` speed (m/s)."""
+    with the control ``tables`` built for it, and ``paper_braking``'s ``cruise`` speed (m/s);
+    the default preset's plant (:data:`~ev_srm_env.params.DEFAULT_PRESET`, not ``EVSRM-v1``'s
+    ``paper_1hp_8_6``) and its shipped tables by default."""
     from ev_srm_env.reference import Scenario, paper_braking
 
-    env_kwargs = {} if params is None else {"params": params}
+    env_kwargs = {"params": get_preset() if params is None else params}
     scenarios: dict[str, str | Scenario] = {"paper_cycle": "paper_cycle",
                                             "paper_braking": paper_braking(cruise)}
     return {(pol, sc): evaluate(pol, scenarios[sc], seeds=seeds, env_kwargs=env_kwargs,
@@ -158,7 +165,7 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     t98_l = dict(met["lut", "paper_cycle"]["t98"])
     claims.append(_claim(1, "the proposed controller accelerates faster (98 % of each step)",
                          [_under(t98_l[lv], t98_f[lv]) for lv in (0.3, 0.6)],
-                        "; ".join(f"{lv} m/s in {t98_l[lv]:.3f} s vs {t98_f[lv]:.3f} s"
+                        "; ".join(f"{lv} m/s in {_secs(t98_l[lv])} vs {_secs(t98_f[lv])}"
                                   for lv in (0.3, 0.6))))
 
     top = {name: float(r["v"][_at(r, 3.5):_at(r, 7.0)].max()) for name, r in (("f", fc),
@@ -188,7 +195,7 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     claims.append(_claim(4, "greater distance over the cycle", [_over(dist[0], dist[1])],
                         f"{dist[0]:.3f} vs {dist[1]:.3f} m"))
 
-    proposed, fixed = power_envelopes(paper_1hp_8_6() if params is None else params)
+    proposed, fixed = power_envelopes(get_preset() if params is None else params)
     cpsr = (constant_power_ratio(proposed), constant_power_ratio(fixed))
     peak_p = (envelope(proposed)[1].max(), envelope(fixed)[1].max())
     claims.append(_claim(5, "an extended constant-power region on the torque/power–speed envelope",
@@ -212,9 +219,9 @@ def check_claims(runs: dict, tables: ControlTables, seed_index: int = 0,
     claims.append(_claim(7, "it responds faster to the shifted angle and re-accelerates faster "
                             "when it ends", [_under(brake["l"], brake["f"]),
                                              _under(back["l"], back["f"])],
-                         f"speed halved {brake['l']:.3f} vs {brake['f']:.3f} s after the shift; "
-                         f"98 % of {cruise:g} m/s {back['l']:.3f} vs {back['f']:.3f} s after it "
-                         f"ends"))
+                         f"speed halved {_secs(brake['l'])} vs {_secs(brake['f'])} after the "
+                         f"shift; 98 % of {cruise:g} m/s {_secs(back['l'])} vs "
+                         f"{_secs(back['f'])} after it ends"))
     return claims
 
 

@@ -48,7 +48,7 @@ from gymnasium import spaces
 from .baselines import BASELINES
 
 BASE_ENV_ARGS = ("braking", "theta_off_deg", "theta_on_range_deg", "action_mode", "params",
-                 "tables", "control_dt")
+                 "preset", "tables", "control_dt")
 """Env arguments the base controller reads its parameters from: an evaluation may not change
 them under a residual agent (:meth:`ResidualController.check_env_kwargs`)."""
 SPACES = ("action", "torque")

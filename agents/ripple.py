@@ -38,20 +38,22 @@ explained 74 % of the held-out seed's deviation instead of 87 %, and the compens
 tracked ``paper_cycle`` 2 % worse than the plain one (chosen on validation)."""
 
 
-def collect(scenarios=FIT_SCENARIOS, seeds=(0, 1, 2)) -> dict[str, np.ndarray]:
+def collect(scenarios=FIT_SCENARIOS, seeds=(0, 1, 2), params=None) -> dict[str, np.ndarray]:
     """The periods of the tuned 2-DOF controller (in the torque mode, so ``info`` has the
     command) on ``scenarios`` for ``seeds``: arrays ``phase`` (rad, the stroke phase at the
     period's start), ``omega`` (rad/s, then), ``torque`` (the command, N·m), ``deviation``
     (the period's mean torque less the command, N·m) and ``seed``, motoring commands between
-    :data:`T_MIN` and 98 % of the tables' limit at that speed only."""
+    :data:`T_MIN` and 98 % of the tables' limit at that speed only. ``params``: the plant
+    (:class:`~ev_srm_env.params.PlantParams`; ``EVSRM-v1``'s, ``paper_1hp_8_6``, if None)."""
     from ev_srm_env.kernels.layout import X_OMEGA, X_THETA
 
     from .baselines import TwoDofPolicy
     from .evaluate import make_env
 
+    plant = {} if params is None else {"params": params}
     rows = []
     for scenario in scenarios:
-        env = make_env("lut_2dof", scenario, action_mode="torque")
+        env = make_env("lut_2dof", scenario, action_mode="torque", **plant)
         base = cast("EVSRMEnv", env.unwrapped)
         stroke = base.plant.params.motor.stroke
         policy = TwoDofPolicy(env)
@@ -75,21 +77,22 @@ def collect(scenarios=FIT_SCENARIOS, seeds=(0, 1, 2)) -> dict[str, np.ndarray]:
     return {k: a[:, n] for n, k in enumerate(("phase", "omega", "torque", "deviation", "seed"))}
 
 
-def fit_ripple_map(scenarios=FIT_SCENARIOS, seeds=(0, 1, 2)) -> RippleMap:
-    """Fit the model (module docstring) on :func:`collect`'s periods; ``r2`` is measured with
-    the last seed held out, and the coefficients are then fitted on all seeds."""
+def fit_ripple_map(scenarios=FIT_SCENARIOS, seeds=(0, 1, 2), params=None) -> RippleMap:
+    """Fit the model (module docstring) on :func:`collect`'s periods of the plant ``params``
+    (``EVSRM-v1``'s if None); ``r2`` is measured with the last seed held out, and the
+    coefficients are then fitted on all seeds."""
     from ev_srm_env.steady_state import control_fingerprint
 
     from .evaluate import make_env
 
     if len(seeds) < 2:
         raise ValueError(f"fit_ripple_map needs at least two seeds (one is held out), got {seeds}")
-    env = make_env("lut_2dof", scenarios[0])
+    env = make_env("lut_2dof", scenarios[0], **({} if params is None else {"params": params}))
     base = cast("EVSRMEnv", env.unwrapped)
     stroke, control_dt = base.plant.params.motor.stroke, base.control_dt
     fingerprint = control_fingerprint(base.plant)
     env.close()
-    d = collect(scenarios, seeds)
+    d = collect(scenarios, seeds, params)
     x = features(d["phase"], d["omega"], d["torque"], stroke, control_dt)
     held = d["seed"] == seeds[-1]
     coef, *_ = np.linalg.lstsq(x[~held], d["deviation"][~held], rcond=None)

@@ -1,9 +1,12 @@
 """How far the paper's seven claims hold when the calibration moves: one parameter at a time.
 
-The default preset's bus voltage, ``paper_braking``'s cruise speed, the pole arcs, the assumed
-drag terms and the current limit are calibrations or assumptions (:mod:`ev_srm_env.params`),
-not the paper's figures. :func:`run_variant` moves one of them (:data:`STUDY` names them and
-their values), rebuilds the control tables where the sweep depends on it (motor and converter:
+The bus voltage, ``paper_braking``'s cruise speed, the pole arcs, the assumed drag terms and the
+current limit are calibrations or assumptions (:mod:`ev_srm_env.params`), not the paper's
+figures. The study's axes are values around :data:`BASE` (``paper_1hp_8_6``, the first
+calibration); a calibrated preset is a point of them (:data:`CALIBRATIONS`: the default
+``paper_8_6_arcs`` is arcs 8°, 15.5 V, 8 A). :func:`run_variant` moves one of them around a
+preset (:data:`STUDY` names them and their values), rebuilds the control tables where the
+sweep depends on it (motor and converter:
 :func:`ev_srm_env.steady_state.build_control_tables`), runs both controllers on
 ``paper_cycle`` and ``paper_braking`` and returns each claim's margin
 (:attr:`agents.paper.Claim.margin`, > 0 holds). ``python scripts/sensitivity.py`` runs the study.
@@ -16,7 +19,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
-from ev_srm_env.params import PlantParams, paper_1hp_8_6
+from ev_srm_env.params import PlantParams, get_preset
 from ev_srm_env.plant import Plant
 from ev_srm_env.steady_state import (
     ControlTables,
@@ -29,6 +32,10 @@ from ev_srm_env.steady_state import (
 from .paper import CRUISE, Claim, check_claims, run_experiments
 
 DEG = math.pi / 180
+
+BASE = "paper_1hp_8_6"
+"""The preset the study's axes start from (its :data:`STUDY` defaults: 24 V, half-pitch arcs,
+6 A, the assumed drag)."""
 
 
 def _bus(p: PlantParams, value: float) -> PlantParams:
@@ -46,7 +53,7 @@ def _arcs(p: PlantParams, value: float) -> PlantParams:
 
 
 def _drag(p: PlantParams, value: float) -> PlantParams:
-    d = paper_1hp_8_6()
+    d = get_preset(BASE)
     return p._replace(motor=p.motor._replace(b_m=value * d.motor.b_m),
                       drivetrain=p.drivetrain._replace(k_coupling=value * d.drivetrain.k_coupling))
 
@@ -84,21 +91,21 @@ STUDY = {
     "i_max": Parameter("current limit (A)", "current limit (A)", (5.0, 6.0, 7.0), 6.0, _limit,
                        True),
 }
-"""The study's parameters, one at a time around the default preset."""
+"""The study's parameters, one at a time around :data:`BASE` (or a calibrated preset)."""
 
 
 CALIBRATIONS: dict[str, dict[str, float]] = {
     "paper_8_6_arcs": {"arcs": 8.0, "u_dc": 15.5, "i_max": 8.0},
 }
-"""The calibrated presets other than the default, as :data:`STUDY` values around the default
-preset (``--preset`` of ``scripts/sensitivity.py``): :func:`params_for` of each is the preset (a
-test checks)."""
+"""The calibrated presets other than :data:`BASE`, as :data:`STUDY` values around it
+(``--preset`` of ``scripts/sensitivity.py``, :data:`~ev_srm_env.params.DEFAULT_PRESET` by
+default): :func:`params_for` of each is the preset (a test checks)."""
 
 
 def params_for(settings: Mapping[str, float]) -> PlantParams:
-    """The default preset with :data:`STUDY`'s parameters at ``settings``' values (the cruise
-    speed is a scenario's, not the plant's)."""
-    params = paper_1hp_8_6()
+    """:data:`BASE` with :data:`STUDY`'s parameters at ``settings``' values (the cruise speed is
+    a scenario's, not the plant's)."""
+    params = get_preset(BASE)
     for key, v in settings.items():
         _check_value(key, v)
         apply = STUDY[key].apply
@@ -114,7 +121,8 @@ def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
     calibrated preset's), else built (:func:`~ev_srm_env.steady_state.build_control_tables`'
     grids: the currents to the limit, the torque commands past the proposed sweep's peak)."""
     if not rebuild:
-        return load_control_tables()._replace(fingerprint=control_fingerprint(Plant(params)))
+        base = load_control_tables(plant=Plant(get_preset(BASE)))
+        return base._replace(fingerprint=control_fingerprint(Plant(params)))
     return _built_tables(params)
 
 
@@ -153,7 +161,7 @@ def run_variant(name: str, value: float, seeds=(0,),
                 around: Mapping[str, float] | None = None) -> list[Claim]:
     """The seven claims with :data:`STUDY`'s parameter ``name`` at ``value``, the others at
     ``around``'s values where it names them (a candidate calibration; ``{"arcs": 8.0, "u_dc":
-    15.0}``) and the default preset's elsewhere, on the first of ``seeds``."""
+    15.0}``) and :data:`BASE`'s elsewhere, on the first of ``seeds``."""
     settings = dict(around or {})
     settings[name] = value
     params = params_for(settings)

@@ -527,7 +527,7 @@ def _train(args: Args, run: Path, report: Report | None,
         best_classical,
         reference_cost,
     )
-    from agents.evaluate import split_episodes
+    from agents.evaluate import make_benchmark_env, split_episodes
     from agents.residual import Residual, ResidualController
     from agents.vec_env import EVSRMVecEnv, ResidualVecEnv
 
@@ -549,10 +549,10 @@ def _train(args: Args, run: Path, report: Report | None,
     if args.batched and n_envs > 1:  # one compiled call for all vehicles (same trajectories)
         venv = VecMonitor(EVSRMVecEnv(n_envs, parallel=args.parallel, **train_kwargs))
     else:
-        venv = VecMonitor(DummyVecEnv([lambda: gym.make(ENV_ID, **train_kwargs)] * n_envs))
+        venv = VecMonitor(DummyVecEnv([lambda: make_benchmark_env(**train_kwargs)] * n_envs))
     venv.seed(args.seed)  # sub-env k gets seed + k, as make_vec_env does
     if residual is not None:  # below VecNormalize: the base controller reads raw observations
-        base_env = gym.make(ENV_ID, **env_kwargs)
+        base_env = make_benchmark_env(**env_kwargs)
         venv = ResidualVecEnv(venv, residual, base_env)
     if normalize is not None:
         gamma = float(hp.get("gamma", 0.99))
@@ -613,7 +613,7 @@ def _train(args: Args, run: Path, report: Report | None,
         env_kwargs, reference, max(args.eval_freq // n_envs, 1), run / "best", run / "eval",
         save_best=save_beside, normalizer=venv if isinstance(venv, VecNormalize) else None,
         split=splits.VALIDATION,
-        controller=(ResidualController(residual, gym.make(ENV_ID, **env_kwargs).unwrapped)
+        controller=(ResidualController(residual, make_benchmark_env(**env_kwargs).unwrapped)
                     if residual is not None else None), verbose=1, on_result=told)
     callbacks.append(validation)
     callbacks += [

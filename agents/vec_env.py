@@ -1,5 +1,7 @@
-"""The batched ``EVSRM-v0`` as an SB3 ``VecEnv`` (SB3 would wrap any other env in DummyVecEnv),
-and the training wrapper of residual agents (:class:`ResidualVecEnv`).
+"""The batched env (``EVSRMEnv(**env_kwargs)``: the default preset unless ``preset`` or
+``params`` says otherwise, so ``EVSRM-v0``'s with ``preset="paper_1hp_8_6"``) as an SB3
+``VecEnv`` (SB3 would wrap any other env in DummyVecEnv), and the training wrapper of residual
+agents (:class:`ResidualVecEnv`).
 
 :class:`EVSRMVecEnv` steps :class:`ev_srm_env.vector.EVSRMBatch` with SB3's semantics, those of
 ``DummyVecEnv`` over single envs: an episode that ends resets at once, with its last observation

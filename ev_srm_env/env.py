@@ -16,7 +16,7 @@ from ._validate import MAX_DURATION_S, ArgumentTypeError
 from .kernels import layout as L
 from .kernels.control import control_step, observe, serve_torque_action, to_physical
 from .magnetics import MagneticTables
-from .params import PlantParams, paper_1hp_8_6
+from .params import DEFAULT_PRESET, PRESETS, PlantParams, get_preset
 from .plant import Plant
 from .reference import RANDOMIZE, Scenario, check_scenario, get_scenario, random_scenario
 from .ripple import RippleMap, load_ripple_map
@@ -110,40 +110,40 @@ class EVSRMEnv(gym.Env):
     With ``action_mode="on_off_current"`` the action is ``Box(-1, 1, (3,))``: θ_on, then θ_off
     over ``theta_off_range_deg``, then i_ref.
 
-    With ``action_mode="torque"`` the action is ``Box(-1, 1, (1,))``, a motor torque command
-    T* = action·T_max (T_max = :attr:`t_cmd_max`, the look-up table's largest torque, 4.1 N·m
-    by default). The paper's look-up table (§2.4, ``control_tables``, by default the shipped
-    tables of the preset) serves it: θ_on and i_ref of the least RMS current delivering T* at
-    the present motor speed, θ_off = 25° (the tables'). T* is clipped to what the tables reach
-    at that speed. With ``braking=True`` a negative T* brakes at θ_on = 1° in the mirrored
-    window (below); without it a negative T* coasts. This is the torque interface of the
-    paper's proposed controller, which an agent (or a classical speed loop) then commands.
-    :meth:`torque_to_action` converts N·m to the action. With ``torque_feedforward=True`` the
-    command is T* = action·T_max + T_ff, T_ff the nominal model's feed-forward torque along the
-    reference (``t_ff`` of *Observation Space*, at the step's start), and ``torque_kp`` K_p
-    (N·m per m/s, 0 by default) adds K_p·(v_ref − v), and ``torque_ki`` K_i (N·m per m, 0 by
-    default) an integral of K_i·(v_ref − v) with anti-windup (frozen while the base saturates
-    in the error's direction and during the rollback supervision below, clamped to the tables'
-    reach less T_ff;
+    With ``action_mode="torque"`` the action is ``Box(-1, 1, (1,))``, a motor torque command T*
+    = action·T_max (T_max = :attr:`t_cmd_max`, the look-up table's largest torque, 3.8 N·m in
+    the default preset, 4.1 in ``EVSRM-v0``/``v1``'s). The paper's look-up table (§2.4,
+    ``control_tables``, by default the shipped tables of the preset) serves it: θ_on and i_ref
+    of the least RMS current delivering T* at the present motor speed, θ_off = 25° (the
+    tables'). T* is clipped to what the tables reach at that speed. With ``braking=True`` a
+    negative T* brakes at θ_on = 1° in the mirrored window (below); without it a negative T*
+    coasts. This is the torque interface of the paper's proposed controller, which an agent (or
+    a classical speed loop) then commands. :meth:`torque_to_action` converts N·m to the action.
+    With ``torque_feedforward=True`` the command is T* = action·T_max + T_ff, T_ff the nominal
+    model's feed-forward torque along the reference (``t_ff`` of *Observation Space*, at the
+    step's start), and ``torque_kp`` K_p (N·m per m/s, 0 by default) adds K_p·(v_ref − v), and
+    ``torque_ki`` K_i (N·m per m, 0 by default) an integral of K_i·(v_ref − v) with anti-windup
+    (frozen while the base saturates in the error's direction and during the rollback
+    supervision below, clamped to the tables' reach less T_ff;
     :func:`~ev_srm_env.kernels.control.serve_torque_action`): the action then corrects this
     base, a model-based two-degree-of-freedom speed controller, which a zero action leaves to
-    drive (a residual action structure; with all off, the action is the whole command). The
-    base is clipped to the tables' reach at the present speed, and a correction spans ±2·T_max
+    drive (a residual action structure; with all off, the action is the whole command). The base
+    is clipped to the tables' reach at the present speed, and a correction spans ±2·T_max
     (:attr:`t_cmd_max` doubles), so that it can always reverse the base, or
     ±``torque_correction`` N·m if given (a finer action, of less authority). Like the classical
     controllers, the base commands nothing while the vehicle rolls backwards (v < −1 cm/s)
     against a forward reference and the last period's torque acted backwards (rollback
     supervision, e.g. under a large angle shift). With ``torque_shift_adaptive=True`` (and
     ``braking=True``) the env detects an angle shift as the classical ``lut_2dof_sa`` does: it
-    estimates the sign of the torque gain from each period's delivered and commanded torque,
-    and while the gain is negative it serves the command through the other window (a forward
-    torque in the braking window), the base clipped to that window's reach, with the settings
+    estimates the sign of the torque gain from each period's delivered and commanded torque, and
+    while the gain is negative it serves the command through the other window (a forward torque
+    in the braking window), the base clipped to that window's reach, with the settings
     :data:`SHIFT_ADAPTATION`. With ``torque_ripple=True`` (or a map file, or a
     :class:`~ev_srm_env.ripple.RippleMap`, checked against the plant and ``control_dt``) the
     torque wanted T* (base + correction) is served as T* − δ(φ, ω, T*), δ the deviation of the
     period's mean torque from the command that the ripple map predicts from the measured rotor
-    angle's stroke phase φ and the motor speed ω (:mod:`ev_srm_env.ripple`; not while the
-    window is turned): the classical ripple compensation of ``lut_2dof_rc``, so that with
+    angle's stroke phase φ and the motor speed ω (:mod:`ev_srm_env.ripple`; not while the window
+    is turned): the classical ripple compensation of ``lut_2dof_rc``, so that with
     ``torque_kp``, ``torque_ki`` and the shift adaptation the base is ``lut_2dof_sa``.
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
@@ -154,9 +154,9 @@ class EVSRMEnv(gym.Env):
     still supplies part of the loss).
 
     Defaults: θ_on from −15° (an advance before the unaligned position) to 10°, i_ref from 0 to
-    the converter limit (6 A in the default preset). θ_off is 25° by default (the paper's
-    proposed controller) and must be at least 1° past the largest θ_on, so the window never
-    closes.
+    the converter limit (8 A in the default preset, 6 A in ``EVSRM-v0``/``v1``). θ_off is 25°
+    by default (the paper's proposed controller) and must be at least 1° past the largest θ_on,
+    so the window never closes.
 
     ## Observation Space
 
@@ -259,13 +259,15 @@ class EVSRMEnv(gym.Env):
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
     control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
     random_drive=0.0, torque_correction=None, torque_shift_adaptive=False,
-    render_mode=None, torque_ki=0.0, torque_ripple=False)``.
+    render_mode=None, torque_ki=0.0, torque_ripple=False, preset=None)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
     ``scenario`` is ``"random"`` (the default: a new profile every reset) or a name from
     :data:`ev_srm_env.reference.SCENARIOS` or a :class:`~ev_srm_env.reference.Scenario`;
-    ``params`` a :class:`~ev_srm_env.params.PlantParams` (default preset ``paper_1hp_8_6``).
+    ``params`` a :class:`~ev_srm_env.params.PlantParams`, or ``preset`` a name from
+    :data:`~ev_srm_env.params.PRESETS` (default: :data:`~ev_srm_env.params.DEFAULT_PRESET`;
+    each registered id pins its own by name, below); ``params``, if given, replaces ``preset``.
 
     Every argument is checked on construction: a wrong type raises ``TypeError``, a value out
     of range ``ValueError``, each naming the argument. NumPy scalars count as numbers, a bool
@@ -283,6 +285,13 @@ class EVSRMEnv(gym.Env):
 
     ## Version History
 
+    * v2: v1 on the default preset ``paper_8_6_arcs`` (pole arcs 21°/23°, 15.5 V, an 8 A limit:
+      the calibration that holds the paper's claims with margin) instead of ``paper_1hp_8_6``;
+      observation, action and reward as v1 (i_ref's range is the plant's limit, 0–8 A). Each
+      id pins its plant in its registration (``preset``): v0 and v1 keep ``paper_1hp_8_6``,
+      the benchmark's plant (its classical gains, ripple map and agent), and ``EVSRMEnv()``
+      without ``params`` takes the default preset. The shipped ripple map is ``paper_1hp_8_6``'s
+      (``torque_ripple=True`` in v2 is refused, naming the remedy).
     * Options without a new id (no default changed): ``torque_ripple``, the torque mode's
       ripple compensation; ``torque_ki``, the torque mode base's integral action; the
       ``fault`` randomisation and scenario phase faults, ``info["phase_faults"]``,
@@ -316,7 +325,8 @@ class EVSRMEnv(gym.Env):
                  random_drive: float = 0.0, torque_correction: float | None = None,
                  torque_shift_adaptive: bool = False, render_mode: str | None = None,
                  torque_ki: float = 0.0,
-                 torque_ripple: bool | str | os.PathLike | RippleMap = False):
+                 torque_ripple: bool | str | os.PathLike | RippleMap = False,
+                 preset: str | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
@@ -341,9 +351,15 @@ class EVSRMEnv(gym.Env):
                              else check_scenario(scenario))
         if params is not None and not isinstance(params, PlantParams):
             raise ArgumentTypeError(f"params must be a PlantParams, got {params!r}")
+        if preset is not None and not isinstance(preset, str):
+            raise ArgumentTypeError(f"preset must be a preset's name, got {preset!r}")
+        if preset is not None and preset not in PRESETS:
+            raise ValueError(f"preset: unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+        if params is None:
+            params = get_preset(DEFAULT_PRESET if preset is None else preset)
         if tables is not None and not isinstance(tables, MagneticTables):
             raise ArgumentTypeError(f"tables must be MagneticTables, got {type(tables).__name__}")
-        self.plant = Plant(paper_1hp_8_6() if params is None else params, tables)
+        self.plant = Plant(params, tables)
         self.base_params = self.plant.params
         dt = self.plant.dt
         n_sub = V.number("control_dt", control_dt, lo=0.0, lo_open=True, hi=1.0, unit="s") / dt

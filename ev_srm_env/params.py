@@ -5,8 +5,15 @@ compiled kernels see one type). Each subsystem has a ``check()`` method that ret
 unchanged or raises ``ValueError`` naming the offending field; :meth:`PlantParams.check` checks all
 of them plus the cross-subsystem conditions.
 
-Default preset :func:`paper_1hp_8_6`
-------------------------------------
+Presets
+-------
+:data:`DEFAULT_PRESET` is :func:`paper_8_6_arcs`, the calibration on pole arcs (below):
+``Plant()``, ``EVSRMEnv()``, ``EVSRM-v2`` and the paper reproduction take it. ``EVSRM-v0`` and
+``EVSRM-v1`` keep :func:`paper_1hp_8_6`, the plant the benchmark's classical gains, ripple map and
+shipped agent were tuned and trained on, so that an id's dynamics never change.
+
+Preset :func:`paper_1hp_8_6`: the first calibration (``EVSRM-v0``, ``EVSRM-v1``)
+-------------------------------------------------------------------------------
 * Vehicle: the appendix of the paper (m = 50 kg, K_m = 1.1, r = 0.1 m, b_a = 0.3, C_0 = 0.01,
   C_1 ≪ C_0, ρ = 1.225 kg/m³, C_D = 0.3, A_f = 0.5 m², V_0 = 0). The gear ratio is computed from
   eq 8 with N_m,max = 600 rpm and v_max = 0.6 m/s: GR = π·600·0.1 / (30·0.6) = 10.47.
@@ -15,7 +22,8 @@ Default preset :func:`paper_1hp_8_6`
   :mod:`ev_srm_env.magnetics` these give a peak static torque of 3.30 N·m at 6 A. The paper
   gives none of these values: they are assumed, chosen so that the machine's torque and
   inductance ratio L_d/L_q = 20 are those of a small 8/6 machine and the paper's claims hold at
-  24 V (the sensitivity study, ``python scripts/sensitivity.py``, states how far they hold).
+  24 V (the sensitivity study, ``python scripts/sensitivity.py --preset paper_1hp_8_6``,
+  states how far they hold).
   The pole arcs default to half the rotor pole pitch each (no flat inductance zones), the
   profile this calibration was made with; literature-typical 8/6 arcs (β_s ≈ 21°, β_r ≈ 23°,
   inside Lawrenson's feasible triangle β_s ≥ stroke, β_r ≥ β_s, β_s + β_r ≤ 2π/N_r) give a flat
@@ -41,10 +49,10 @@ Default preset :func:`paper_1hp_8_6`
 
 Preset :func:`paper_8_6_arcs`: the calibration on pole arcs
 --------------------------------------------------------------
-The default above needs half-pitch arcs (no flat inductance zone), which no real 8/6 machine has,
-and its claims fail at +10 % bus voltage. This preset is the same vehicle, drivetrain and
-magnetisation curve on a machine with pole arcs, recalibrated so that the paper's seven claims
-hold with margin:
+The default (:data:`DEFAULT_PRESET`). :func:`paper_1hp_8_6` needs half-pitch arcs (no flat
+inductance zone), which no real 8/6 machine has, and its claims fail at +10 % bus voltage. This
+preset is the same vehicle, drivetrain and magnetisation curve on a machine with pole arcs,
+recalibrated so that the paper's seven claims hold with margin:
 
 * Pole arcs β_s = 21°, β_r = 23°: inside Lawrenson's feasible triangle for an 8/6 machine
   (β_s ≥ the 15° stroke so that the machine self-starts from any angle, β_r ≥ β_s,
@@ -54,13 +62,13 @@ hold with margin:
   θ = 0 and a 1° aligned plateau either side of 30°.
 * Bus voltage 15.5 V: assumed, chosen so that all seven claims hold with at least 9 % margin
   (seed 0) from 0.9 × to 1.1 × that voltage, the control tables rebuilt at each
-  (``python scripts/sensitivity.py --preset paper_8_6_arcs``; ``tests/test_paper.py`` asserts
+  (``python scripts/sensitivity.py``; ``tests/test_paper.py`` asserts
   5 %). With the
   flat zone the current rises faster after the fixed angles' 1° turn-on, so the voltage that
-  keeps the normal controller short of 0.6 m/s (claim 2) is lower than the default's 24 V.
+  keeps the normal controller short of 0.6 m/s (claim 2) is lower than paper_1hp_8_6's 24 V.
 * Current limit 8 A: assumed, chosen so that claim 5 holds at ±10 % bus voltage on the sweep's
   grid and on the interpolated crossings both (at 6 A it changes sign between neighbouring
-  voltages). The peak static torque is 6.3 N·m at 8 A (4.7 at 6 A, against the default's 3.3:
+  voltages). The peak static torque is 6.3 N·m at 8 A (4.7 at 6 A, against paper_1hp_8_6's 3.3:
   the same aligned curve reached over a shorter overlap ramp).
 
 Other presets (:func:`srm_6_4_3ph`, :func:`srm_12_8_3ph`) are illustrative machines of other
@@ -468,13 +476,16 @@ def _assemble(motor: MotorParams, converter: ConverterParams, vehicle: VehiclePa
 
 
 def paper_1hp_8_6() -> PlantParams:
-    """The default: the paper's vehicle on a calibrated 1 HP 4-phase 8/6 SRM at 24 V."""
+    """The first calibration (``EVSRM-v0``, ``EVSRM-v1``, the benchmark's plant): the paper's
+    vehicle on a calibrated "1 HP" class 4-phase 8/6 SRM with half-pitch pole arcs at 24 V;
+    ``PlantParams()``'s field defaults."""
     return PlantParams().check()
 
 
 def paper_8_6_arcs() -> PlantParams:
-    """The paper's vehicle on the default's 8/6 SRM with pole arcs 21°/23°, recalibrated: a
-    15.5 V bus and an 8 A limit (see the module docstring)."""
+    """The default (:data:`DEFAULT_PRESET`): the paper's vehicle on :func:`paper_1hp_8_6`'s 8/6
+    SRM with pole arcs 21°/23°, recalibrated: a 15.5 V bus and an 8 A limit (see the module
+    docstring)."""
     d = PlantParams()
     motor = d.motor._replace(beta_s=math.radians(21.0), beta_r=math.radians(23.0))
     return d._replace(motor=motor, converter=d.converter._replace(u_dc=15.5, i_max=8.0)).check()
@@ -502,8 +513,13 @@ PRESETS: dict[str, Callable[[], PlantParams]] = {
 }
 
 
-def get_preset(name: str) -> PlantParams:
-    """The preset called ``name`` (one of :data:`PRESETS`)."""
+DEFAULT_PRESET = "paper_8_6_arcs"
+"""The preset of ``Plant()``, ``EVSRMEnv()``, ``EVSRM-v2`` and the paper reproduction (the
+scripts' ``--preset`` default); ``EVSRM-v0`` and ``EVSRM-v1`` keep ``paper_1hp_8_6``."""
+
+
+def get_preset(name: str = DEFAULT_PRESET) -> PlantParams:
+    """The preset called ``name`` (one of :data:`PRESETS`; the default preset if omitted)."""
     try:
         return PRESETS[name]()
     except KeyError:

@@ -16,7 +16,7 @@ from .faults import fault_word
 from .kernels import layout as L
 from .kernels.plant import step_plant
 from .magnetics import MagneticTables, field_energy, tables_from_motor
-from .params import PlantParams, paper_1hp_8_6
+from .params import PlantParams, get_preset
 
 
 def pack_params(params: PlantParams) -> np.ndarray:
@@ -110,13 +110,14 @@ class StoredEnergy(NamedTuple):
 class Plant:
     """One vehicle driven by an SRM: the compiled plant with validated commands.
 
-    ``Plant(params, tables)`` takes the preset :func:`~ev_srm_env.params.paper_1hp_8_6` and the
-    analytic tables of its motor by default. :meth:`step` holds the commands for ``n_sub``
-    sub-steps of ``params.sim.dt`` and returns a :class:`PeriodResult`.
+    ``Plant(params, tables)`` takes the default preset
+    (:data:`~ev_srm_env.params.DEFAULT_PRESET`) and the analytic tables of its motor by
+    default. :meth:`step` holds the commands for ``n_sub`` sub-steps of ``params.sim.dt`` and
+    returns a :class:`PeriodResult`.
     """
 
     def __init__(self, params: PlantParams | None = None, tables: MagneticTables | None = None):
-        self.params = (paper_1hp_8_6() if params is None else params).check()
+        self.params = (get_preset() if params is None else params).check()
         self.tables = tables_from_motor(self.params) if tables is None else tables.check()
         if abs(self.tables.period - self.params.motor.period) > 1e-9:
             raise ValueError(

@@ -48,7 +48,9 @@ OMEGA_S = L.RIPPLE_OMEGA_S
 T_MIN = L.RIPPLE_T_MIN
 """N·m: commands below this are not fitted or compensated (standstill, coasting)."""
 MAP_PATH = Path(__file__).parent / "data" / "ripple_map.json"
-"""The shipped map, fitted on the default preset's plant (``python scripts/fit_ripple.py``)."""
+"""The shipped map, fitted on ``EVSRM-v1``'s plant, the preset ``paper_1hp_8_6`` (``python
+scripts/fit_ripple.py``); another plant needs its own map
+(``agents.ripple.fit_ripple_map(params=...)``, passed as ``torque_ripple=``)."""
 N_COEF = L.N_RIPPLE_COEF
 """The model's coefficients, 2 + 6·H."""
 
@@ -107,8 +109,10 @@ class RippleMap(NamedTuple):
         if abs(control_dt - self.control_dt) > 1e-12 or not fingerprint_matches(
                 plant, self.fingerprint):
             raise ValueError("the ripple map was fitted on another motor, converter, losses or "
-                             "control period than this env's: refit it (python "
-                             "scripts/fit_ripple.py)")
+                             "control period than this env's (the shipped one on EVSRM-v1's "
+                             "plant, the preset paper_1hp_8_6): fit one for this env's plant "
+                             "(agents.ripple.fit_ripple_map(params=...)) and pass it as "
+                             "torque_ripple=")
         return self
 
     def save(self, path: str | Path) -> None:

@@ -19,7 +19,7 @@ from ._validate import ArgumentTypeError
 from .kernels import layout as L
 from .kernels.sweep import sweep_steady_state
 from .magnetics import static_torque
-from .params import ConverterParams, LossParams, MotorParams, PlantParams
+from .params import DEFAULT_PRESET, ConverterParams, LossParams, MotorParams, PlantParams
 from .plant import Plant
 
 DEG = math.pi / 180
@@ -324,8 +324,8 @@ def check_control_tables(plant: Plant, tables: ControlTables) -> None:
 def build_control_tables(plant: Plant | None = None, speed_rpm=DEFAULT_SPEEDS_RPM,
                          theta_on_deg=DEFAULT_THETA_ON_DEG, i_ref=None, torque_cmd=None,
                          progress: Callable[[int, int], None] | None = None) -> ControlTables:
-    """Run the four sweeps of :class:`ControlTables` on ``plant`` (default preset
-    ``paper_1hp_8_6``) and select the look-up table. ``i_ref`` (A) defaults to
+    """Run the four sweeps of :class:`ControlTables` on ``plant`` (default: the default
+    preset's) and select the look-up table. ``i_ref`` (A) defaults to
     :func:`currents_to_limit` of the plant's converter limit, ``torque_cmd`` (N·m) to
     :func:`torque_commands_past` the proposed sweep's largest torque. ``progress(done,
     total)`` counts speeds over all four sweeps."""
@@ -400,7 +400,7 @@ def shipped_tables_path(preset: str) -> Path:
     return DATA_DIR / f"control_tables_{preset}.npz"
 
 
-DEFAULT_TABLES_PATH = shipped_tables_path("paper_1hp_8_6")
+DEFAULT_TABLES_PATH = shipped_tables_path(DEFAULT_PRESET)
 """The shipped tables of the default preset, rebuilt by ``python scripts/build_lut.py``."""
 
 
@@ -422,9 +422,10 @@ def shipped_tables_for(plant: Plant) -> Path | None:
 def load_control_tables(path=None, plant: Plant | None = None) -> ControlTables:
     """Read tables written by :func:`save_control_tables`: from ``path``; or the shipped ones
     built for ``plant`` (:func:`shipped_tables_for`); or, given neither, those of the default
-    preset ``paper_1hp_8_6``. Raises ``ValueError`` for both arguments at once, for a plant the
-    package ships no tables for (naming the remedy), for a missing array, or naming the field
-    of implausible values (:func:`check_table_values`), at load rather than at the first use."""
+    preset (:data:`~ev_srm_env.params.DEFAULT_PRESET`). Raises ``ValueError`` for both
+    arguments at once, for a plant the package ships no tables for (naming the remedy), for a
+    missing array, or naming the field of implausible values (:func:`check_table_values`), at
+    load rather than at the first use."""
     if path is not None and plant is not None:
         raise ValueError("load_control_tables: give a path or a plant, not both")
     if plant is not None:

@@ -57,7 +57,12 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from ev_srm_env.kernels import layout as L  # noqa: E402
 from ev_srm_env.kernels.plant import step_plant  # noqa: E402
+from ev_srm_env.params import paper_1hp_8_6  # noqa: E402
 from ev_srm_env.plant import Plant  # noqa: E402
+
+# Every part times EVSRM-v0's plant, paper_1hp_8_6 (the default preset before EVSRM-v2), so that
+# --against an older revision and the figures in docs/performance.md time the same machine.
+PRESET = "paper_1hp_8_6"
 
 DEG = math.pi / 180
 CASES = {
@@ -66,7 +71,8 @@ CASES = {
     "advanced −5°/25°, 6 A": (-5.0, 25.0, 6.0),
 }
 COLD = ("import time; t = time.perf_counter(); from ev_srm_env.plant import Plant; "
-        "p = Plant(); p.step(0.0175, 0.28, 6.0, 10); print(time.perf_counter() - t)")
+        "from ev_srm_env.params import paper_1hp_8_6; p = Plant(paper_1hp_8_6()); "
+        "p.step(0.0175, 0.28, 6.0, 10); print(time.perf_counter() - t)")
 
 
 PARTS = {"plant": "ns per sub-step of the plant cases (and --against's)",
@@ -121,7 +127,7 @@ def env_rate(repeats: int, steps: int = 400) -> tuple[float, float, float]:
     from ev_srm_env.env import EVSRMEnv
     from ev_srm_env.kernels.control import control_step
 
-    env = EVSRMEnv()
+    env = EVSRMEnv(preset=PRESET)
     action = env.physical_to_action(-5.0, 4.0)
     a = np.asarray(action, dtype=float)
     pl = env.plant
@@ -317,7 +323,8 @@ def against(rev: str, n: int, repeats: int) -> dict[str, tuple[float, float]]:
                                  capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
         code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import benchmark as b; "
-                "from ev_srm_env.plant import Plant; p = Plant(); p.step(0.0175, 0.28, 6.0, 10); "
+                "from ev_srm_env.plant import Plant; from ev_srm_env.params import paper_1hp_8_6; "
+                "p = Plant(paper_1hp_8_6()); p.step(0.0175, 0.28, 6.0, 10); "
                 f"print(json.dumps(b.kernel_ns(p, {n}, {repeats})))")
         env = dict(os.environ, PYTHONPATH=tmp, NUMBA_CACHE_DIR=os.path.join(tmp, "cache"))
         out = subprocess.run([sys.executable, "-c", code, str(ROOT / "scripts")], env=env,
@@ -347,11 +354,11 @@ def vec_rates(n: int, steps: int, repeats: int) -> dict[str, float]:
 
     from agents.vec_env import EVSRMVecEnv
 
-    first = EVSRMVecEnv(1)
+    first = EVSRMVecEnv(1, preset=PRESET)
     tables = first.batch.first.plant.tables
     envs = {"dummy": DummyVecEnv([lambda: gym.make("EVSRM-v0", tables=tables)] * n),
-            "batched": EVSRMVecEnv(n, tables=tables),
-            "batched, parallel": EVSRMVecEnv(n, parallel=True, tables=tables)}
+            "batched": EVSRMVecEnv(n, tables=tables, preset=PRESET),
+            "batched, parallel": EVSRMVecEnv(n, parallel=True, tables=tables, preset=PRESET)}
     action = np.tile(np.array([[0.2, 0.0]], dtype=np.float32), (n, 1))  # −2.5°, 3 A
     best = dict.fromkeys(envs, math.inf)
     for _ in range(repeats):  # round the env kinds in turn, as kernel_ns does
@@ -400,7 +407,7 @@ def env_share(algo: str, batched: bool, timesteps: int, parallel: bool = False
     torch.set_num_threads(1)
     hp = load_hyperparams(HYPERPARAMS / f"{algo}.yml")
     n = int(hp.get("n_envs", 1))
-    base = (EVSRMVecEnv(n, parallel=parallel) if batched
+    base = (EVSRMVecEnv(n, parallel=parallel, preset=PRESET) if batched
             else DummyVecEnv([lambda: gym.make("EVSRM-v0")] * n))
     timed = Timed(base)
     norm = normalize_kwargs(hp)
@@ -443,7 +450,7 @@ def main(argv=None) -> None:
     if args.against and "plant" not in parts:
         ap.error("--against times the plant cases: include the part 'plant'")
 
-    plant = Plant()
+    plant = Plant(paper_1hp_8_6())
     plant.step(1 * DEG, 16 * DEG, 6.0, 10)  # compile or load from the cache
     dt = plant.dt
     lines: list[str] = []

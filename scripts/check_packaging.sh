@@ -6,7 +6,7 @@
 #     py.typed;
 #  2. install the wheel alone (core deps numpy, numba, gymnasium) into a clean venv and run
 #     scripts/check_core_install.py there from an empty folder: the installed package finds its
-#     data, EVSRM-v1 steps and passes check_env, no matplotlib/torch/SB3 is installed or imported;
+#     data, EVSRM-v2 steps and passes check_env, no matplotlib/torch/SB3 is installed or imported;
 #  3. add the plot extra, check the render modes too, and run the main job from an empty folder
 #     through the console command: `ev-srm-reproduce --out .`.
 # Needs the package registry (or pip's cache) for the clean venv. PYTHON picks the interpreter

@@ -7,7 +7,7 @@ in wall and CPU time, beside the serial path, and what that means for a cluster.
 Each task builds one design's control tables (:func:`ev_srm_env.steady_state.
 build_control_tables_many` through :func:`agents.distributed.ray_map`) on the shipped tables'
 grid (:data:`GRID`: a few seconds per design), and returns its CPU time beside the tables. The
-designs are the default preset with the phase resistance scaled from 1.0 to 1.5. For each
+designs are the preset ``paper_1hp_8_6`` with the phase resistance scaled from 1.0 to 1.5. For each
 CPU count the run starts a fresh local Ray on 127.0.0.1, warms its node
 (:func:`agents.distributed.warm_nodes`), times a first round of one task per CPU on the fresh
 workers (the task and the workers' start: their imports, the kernels loaded from the cache),

@@ -1,10 +1,11 @@
 """The window in which the paper's picture holds: each claim's margin against the bus voltage,
 ``paper_braking``'s cruise speed, the pole arcs, the assumed drag terms and the current limit,
-one at a time around the default preset (:mod:`agents.sensitivity`).
+one at a time around a preset, the default one (``paper_8_6_arcs``) unless told
+(:mod:`agents.sensitivity`).
 
-    python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, 3–5 min
+    python scripts/sensitivity.py            # results/sensitivity.{csv,md,png}, about 6 min
     python scripts/sensitivity.py --only u_dc cruise
-    python scripts/sensitivity.py --preset paper_8_6_arcs --out results/sensitivity_paper_8_6_arcs
+    python scripts/sensitivity.py --preset paper_1hp_8_6 --out results/sensitivity_paper_1hp_8_6
     python scripts/sensitivity.py --around arcs=8 u_dc=15 --out /tmp/candidate   # a candidate
 
 A claim's margin (:attr:`agents.paper.Claim.margin`) is the smallest share by which its
@@ -23,23 +24,26 @@ from pathlib import Path
 
 
 def main(argv=None) -> int:
-    from agents.sensitivity import CALIBRATIONS, STUDY
+    from agents.sensitivity import BASE, CALIBRATIONS, STUDY
+    from ev_srm_env.params import DEFAULT_PRESET
 
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", nargs="+", choices=sorted(STUDY), default=list(STUDY),
                     help="the parameters to study (default: all)")
     ap.add_argument("--around", nargs="+", default=[], metavar="NAME=VALUE",
-                    help="study around a candidate calibration: these parameters at these "
-                         "values instead of the default preset's (e.g. arcs=8 u_dc=15)")
-    ap.add_argument("--preset", choices=sorted(CALIBRATIONS), default=None,
-                    help="study around this calibrated preset (its values of the study's "
-                         "parameters, agents.sensitivity.CALIBRATIONS)")
+                    help=f"study around a candidate calibration: these parameters at these "
+                         f"values instead of {BASE}'s (e.g. arcs=8 u_dc=15)")
+    ap.add_argument("--preset", choices=sorted([BASE, *CALIBRATIONS]), default=None,
+                    help=f"study around this calibrated preset (its values of the study's "
+                         f"parameters, agents.sensitivity.CALIBRATIONS; default "
+                         f"{DEFAULT_PRESET}, without --around)")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     args = ap.parse_args(argv)
     if args.preset is not None and args.around:
         ap.error("--preset and --around: give one of them")
-    around: dict[str, float] = dict(CALIBRATIONS[args.preset]) if args.preset else {}
+    preset = None if args.around else (args.preset or DEFAULT_PRESET)
+    around: dict[str, float] = dict(CALIBRATIONS.get(preset, {})) if preset else {}
     for item in args.around:
         name, _, value = item.partition("=")
         if name not in STUDY:
@@ -64,10 +68,9 @@ def main(argv=None) -> int:
         w.writerow(["parameter", "value"] + [f"claim_{n}" for n in range(1, 8)])
         for name, value, margins in rows:
             w.writerow([name, value] + [f"{m:.6g}" for m in margins])
-    base = ("the default preset" if not around else "the default preset with "
-            + ", ".join(f"{k} = {v:g}" for k, v in around.items()))
-    if args.preset:
-        base = f"the preset {args.preset}, the default with " + base.partition(" with ")[2]
+    moved = ", ".join(f"{k} = {v:g}" for k, v in around.items())
+    base = (f"the preset {preset}" if preset else "a candidate") + (
+        f" ({BASE} with {moved})" if around else "")
     command = " ".join(["python scripts/sensitivity.py"] + (["--around", *args.around]
                                                             if args.around else [])
                        + (["--preset", args.preset] if args.preset else [])
@@ -93,13 +96,13 @@ def main(argv=None) -> int:
         lines += ["", "All seven hold at " + (", ".join(f"{v:g}" for v in holding)
                                               if holding else "none of these values") + ".", ""]
     (args.out / "sensitivity.md").write_text("\n".join(lines) + "\n")
-    figure(rows, args.only, args.out / "sensitivity.png", around, args.preset)
+    figure(rows, args.only, args.out / "sensitivity.png", around, preset)
     print(f"wrote {args.out}/sensitivity.{{csv,md,png}} in {time.perf_counter() - t0:.0f} s")
     return 0
 
 
 def figure(rows, names, path: Path, around=None, preset: str | None = None) -> None:
-    """One panel per parameter: the seven margins against its value, the default (or the
+    """One panel per parameter: the seven margins against its value, the preset's (or the
     candidate's, ``around``) marked."""
     import matplotlib
 
@@ -125,8 +128,8 @@ def figure(rows, names, path: Path, around=None, preset: str | None = None) -> N
     axes[0][0].set_ylabel("margin (%, clipped to −30 … 60)")
     axes[0][-1].legend(fontsize=7, loc="upper right")
     fig.suptitle("The paper's claims against the calibration (> 0: holds; dashed: "
-                 + (f"{preset}'s value" if preset else "the default" if not around
-                    else "the candidate's value") + ")", fontsize=9)
+                 + (f"{preset}'s value" if preset else "the candidate's value") + ")",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

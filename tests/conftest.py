@@ -37,5 +37,6 @@ INTEGRATORS = {"fixed": 0.0, "event": 1.0}
 
 @pytest.fixture(scope="session", params=list(INTEGRATORS), ids=list(INTEGRATORS))
 def sim(request, params):
-    """The default preset with each integrator: the tests that take it hold for both."""
+    """``paper_1hp_8_6`` (the ``params`` fixture) with each integrator: the tests that take it
+    hold for both."""
     return params._replace(sim=params.sim._replace(integrator=INTEGRATORS[request.param]))

@@ -22,7 +22,27 @@ from ev_srm_env.steady_state import (
 
 @pytest.fixture(scope="module")
 def shipped():
-    return load_control_tables()
+    """The shipped tables of ``EVSRM-v1``'s plant, the one ``make_env`` makes."""
+    from ev_srm_env.params import paper_1hp_8_6
+
+    return load_control_tables(plant=Plant(paper_1hp_8_6()))
+
+
+@pytest.fixture(scope="module", params=["paper_8_6_arcs", "paper_1hp_8_6"])
+def preset(request):
+    """The presets whose control tables the package ships: the default and EVSRM-v1's."""
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def each_shipped(preset):
+    return load_control_tables(plant=_plant(preset))
+
+
+def _plant(preset):
+    from ev_srm_env.params import get_preset
+
+    return Plant(get_preset(preset))
 
 
 def _toy_sweep():
@@ -52,20 +72,21 @@ def test_selection_takes_the_least_rms_current_that_reaches_the_torque():
         select_turn_on(_toy_sweep(), [1.0, 0.5])
 
 
-def test_shipped_tables_are_the_selection_of_their_own_sweep(shipped):
+def test_shipped_tables_are_the_selection_of_their_own_sweep(each_shipped, preset):
+    shipped = each_shipped
     again = select_turn_on(shipped.proposed, shipped.lut.torque_cmd)
     for a, b in zip(again, shipped.lut, strict=True):
         np.testing.assert_array_equal(a, b)
-    assert np.array_equal(shipped.fingerprint, control_fingerprint(Plant()))
+    assert np.array_equal(shipped.fingerprint, control_fingerprint(_plant(preset)))
 
 
 @pytest.mark.slow
-def test_shipped_tables_match_a_fresh_sweep_of_the_default_plant(shipped):
+def test_shipped_tables_match_a_fresh_sweep_of_their_plant(each_shipped, preset):
     """If the physics changes, the package data is stale: rebuild it with
-    ``scripts/build_lut.py --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz``."""
-    plant = Plant()
-    s = int(np.argmin(np.abs(shipped.proposed.speed_rpm - 300.0)))
-    for res in shipped[:4]:
+    ``scripts/build_lut.py --preset NAME --out ev_srm_env/data/control_tables_NAME.npz``."""
+    plant = _plant(preset)
+    s = int(np.argmin(np.abs(each_shipped.proposed.speed_rpm - 300.0)))
+    for res in each_shipped[:4]:
         fresh = sweep(plant, res.speed_rpm[s:s + 1], res.theta_on_deg, res.i_ref,
                       res.theta_off_deg)
         np.testing.assert_allclose(fresh.torque[0], res.torque[s], rtol=1e-6, atol=1e-9)
@@ -73,10 +94,11 @@ def test_shipped_tables_match_a_fresh_sweep_of_the_default_plant(shipped):
 
 
 @pytest.mark.slow
-def test_table_entries_deliver_their_torque_in_the_plant(shipped):
+def test_table_entries_deliver_their_torque_in_the_plant(each_shipped, preset):
     """An independent check of the selection and its interpolation along the 0.5 A current
     grid: run the chosen (θ_on, i_ref) at constant speed and get the commanded torque back."""
-    lut, plant = shipped.lut, Plant()
+    shipped = each_shipped
+    lut, plant = shipped.lut, _plant(preset)
     errors = []
     for s in range(0, lut.speed_rpm.size, 2):
         for k in range(3, lut.torque_cmd.size, 4):
@@ -85,8 +107,11 @@ def test_table_entries_deliver_their_torque_in_the_plant(shipped):
             got = sweep(plant, [lut.speed_rpm[s]], [lut.theta_on_deg[s, k]], [lut.i_ref[s, k]],
                         shipped.proposed.theta_off_deg).torque[0, 0, 0]
             errors.append(abs(got / lut.torque_cmd[k] - 1))
-    assert len(errors) > 30
-    assert np.median(errors) < 0.01 and max(errors) < 0.10
+    # measured: 28 entries in reach, median 1.3 %, worst 5.4 % (the default, whose steeper
+    # overlap ramp the 0.5 A grid interpolates less well); 50, 0.3 % and 7.9 % (paper_1hp_8_6)
+    count, median = {"paper_8_6_arcs": (25, 0.02), "paper_1hp_8_6": (30, 0.01)}[preset]
+    assert len(errors) > count
+    assert np.median(errors) < median and max(errors) < 0.10
 
 
 def test_tables_round_trip_and_bad_files_are_named(shipped, tmp_path):
@@ -328,17 +353,19 @@ def test_each_shipped_table_file_is_a_fresh_build_of_its_preset(preset):
 
 def test_the_env_and_baselines_find_a_presets_shipped_tables_and_refuse_a_plant_without():
     """With no tables given, the torque mode and the paper's controllers serve the shipped
-    tables of the env's preset (to 8 A, reaching 3.82 N·m, for ``paper_8_6_arcs``); a preset
-    the package ships none for is refused with the remedy, not served the default's."""
+    tables of the env's preset (to 8 A, reaching 3.82 N·m, for ``paper_8_6_arcs`` in an
+    ``EVSRM-v1`` env); a preset the package ships none for is refused with the remedy, not
+    served another's."""
     from ev_srm_env.env import EVSRMEnv
     from ev_srm_env.params import get_preset
 
     params = get_preset("paper_8_6_arcs")
     env = EVSRMEnv(params=params, scenario="paper_cycle", action_mode="torque", braking=True)
     found = load_control_tables(plant=env.plant)
-    assert found.proposed.i_ref[-1] == 8.0  # the default's stop at 6 A
+    assert found.proposed.i_ref[-1] == 8.0  # paper_1hp_8_6's stop at 6 A
     assert env.t_cmd_max == pytest.approx(float(found.lut.torque.max()))
-    assert abs(env.t_cmd_max - float(load_control_tables().lut.torque.max())) > 0.1
+    first = load_control_tables(plant=Plant(get_preset("paper_1hp_8_6")))
+    assert abs(env.t_cmd_max - float(first.lut.torque.max())) > 0.1
     policy = LookupTablePolicy(make_env("lut", "paper_cycle", params=params))
     np.testing.assert_array_equal(policy.motoring.i_ref, found.lut.i_ref)
     for policy_name in ("fixed", "lut"):

@@ -28,6 +28,36 @@ def test_registered_under_both_ids():
         env.close()
 
 
+def test_each_id_pins_its_plant_and_v2_is_v1_on_the_default_preset():
+    """v0 and v1 keep ``paper_1hp_8_6`` (24 V, 6 A; the benchmark's plant), v2 and
+    ``EVSRMEnv()`` take the default preset (15.5 V, 8 A) with v1's observation; a ``params``
+    given to ``gym.make`` replaces the id's, also in the batched env."""
+    from ev_srm_env.params import DEFAULT_PRESET, get_preset, paper_1hp_8_6
+
+    plants = {}
+    for env_id in ("EVSRM-v0", "EVSRM-v1", "EVSRM-v2"):
+        env = gym.make(env_id, scenario=SHORT)
+        plants[env_id] = env.unwrapped.plant.params
+        assert env.unwrapped.obs_version == (0 if env_id == "EVSRM-v0" else 1)
+        env.close()
+    assert plants["EVSRM-v0"] == plants["EVSRM-v1"] == paper_1hp_8_6()
+    assert plants["EVSRM-v2"] == get_preset(DEFAULT_PRESET) == EVSRMEnv(scenario=SHORT).plant.params
+    assert (plants["EVSRM-v2"].converter.u_dc, plants["EVSRM-v2"].converter.i_max) == (15.5, 8.0)
+    env = gym.make("EVSRM-v1", scenario=SHORT, params=get_preset())
+    assert env.unwrapped.plant.params == plants["EVSRM-v2"]
+    env.close()
+    assert EVSRMEnv(scenario=SHORT, preset="paper_1hp_8_6").plant.params == paper_1hp_8_6()
+    with pytest.raises(ValueError, match="preset: unknown preset 'paper_9'"):
+        gym.make("EVSRM-v2", preset="paper_9")
+    with pytest.raises(ValueError, match="preset: unknown preset 'nope'"):  # even beside params
+        EVSRMEnv(scenario=SHORT, params=paper_1hp_8_6(), preset="nope")
+    with pytest.raises(TypeError, match="preset must be a preset's name"):
+        EVSRMEnv(preset=24.0)
+    batch = gym.make_vec("EVSRM-v1", num_envs=2, vectorization_mode="vector_entry_point")
+    assert all(e.plant.params == paper_1hp_8_6() for e in batch.unwrapped.batch.envs)
+    batch.close()
+
+
 def test_gymnasium_and_sb3_checkers_pass_without_warnings():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env

@@ -142,6 +142,8 @@ def test_every_saved_layout_loads_and_acts_as_sb3_predicts_on_the_same_observati
         assert not policy.normalizer.training and not policy.normalizer.norm_reward
     # the training's env arguments (rl-zoo3's training scenario left to the harness)
     want = {"obs_version": 1} if layout == "sb3" else {"episode_s": 2.0, "obs_version": 1}
+    if layout == "rl-zoo3":  # its args.yml names the id: the id's registered arguments too
+        want["preset"] = "paper_1hp_8_6"
     assert policy.env_kwargs == want
     observations = np.random.default_rng(0).normal(size=(5, 16)).astype(np.float32)
     for obs in observations:

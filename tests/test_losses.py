@@ -10,7 +10,12 @@ from ev_srm_env.kernels import layout as L
 from ev_srm_env.kernels.plant import _advance
 from ev_srm_env.params import LossParams, PlantParams, eddy_conductance
 from ev_srm_env.plant import Plant
-from ev_srm_env.steady_state import check_control_tables, control_fingerprint, load_control_tables
+from ev_srm_env.steady_state import (
+    check_control_tables,
+    control_fingerprint,
+    load_control_tables,
+    shipped_tables_path,
+)
 
 DEG = math.pi / 180
 DROPS = LossParams(v_switch=1.0, v_diode=0.8)
@@ -51,6 +56,23 @@ def test_energy_closes_with_device_drops_and_iron_loss(tables, losses, integrato
     assert t["e_loss"] + t["e_grade"] + d_mech == pytest.approx(t["e_em"], rel=1e-3)
 
 
+@pytest.mark.slow
+def test_energy_closes_on_the_default_preset_with_both_losses_and_a_stuck_switch():
+    """The default preset (pole arcs 21°/23° with their flat inductance zones, 15.5 V, 8 A)
+    keeps the same books as ``paper_1hp_8_6`` above, within 0.1 %."""
+    from ev_srm_env.params import get_preset
+
+    plant = Plant(get_preset()._replace(losses=BOTH))
+    t, before, after = _books(plant, 200, faults={2: "stuck_on"}, grade=0.02)
+    assert t["e_dc"] > 50.0 and t["overflow"] == 0
+    assert t["e_device"] > 0.01 * t["e_dc"] and t["e_iron"] > 0.005 * t["e_dc"]
+    electrical = (t["e_cu"] + t["e_device"] + t["e_iron"] + t["e_em"]
+                  + after.magnetic - before.magnetic)
+    assert electrical == pytest.approx(t["e_dc"], rel=1e-3)
+    d_mech = (after.kinetic + after.elastic) - (before.kinetic + before.elastic)
+    assert t["e_loss"] + t["e_grade"] + d_mech == pytest.approx(t["e_em"], rel=1e-3)
+
+
 def test_the_extended_version_without_losses_or_faults_is_the_paper_model(tables):
     """step_plant runs the paper's model in a compiled version of its own and the extensions in
     another (kernels.plant._advance(..., extended)): given no loss and no fault, the extended
@@ -72,7 +94,7 @@ def test_the_extended_version_without_losses_or_faults_is_the_paper_model(tables
     assert np.array_equal(x0, x1) and np.array_equal(trace0, trace1)  # the same trajectory
     assert np.allclose(y0, y1, rtol=1e-12, atol=0.0)  # sums fused differently: to rounding
     paper, lossy = Plant(PlantParams(), tables), Plant(PlantParams(losses=DROPS), tables)
-    shipped = load_control_tables()
+    shipped = load_control_tables(shipped_tables_path("paper_1hp_8_6"))  # PlantParams()'s
     check_control_tables(paper, shipped)
     assert not np.array_equal(control_fingerprint(lossy), control_fingerprint(paper))
     with pytest.raises(ValueError, match="losses"):

@@ -27,7 +27,7 @@ def test_default_preset_is_the_defaults_and_topologies_are_parameters():
     assert P.get_preset("srm_6_4_3ph").motor.phases == 3
 
 
-def test_the_pole_arc_preset_is_the_default_with_its_arcs_bus_and_limit():
+def test_the_pole_arc_preset_is_paper_1hp_8_6_with_its_arcs_bus_and_limit():
     """Only what its docstring says moves: arcs 21°/23° (inside Lawrenson's feasible triangle:
     β_s ≥ the stroke, β_r ≥ β_s, β_s + β_r ≤ the rotor pole pitch), 15.5 V, 8 A."""
     d, a = P.paper_1hp_8_6(), P.get_preset("paper_8_6_arcs")

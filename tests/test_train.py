@@ -77,7 +77,7 @@ def test_a_short_training_runs_saves_and_reloads(tmp_path, monkeypatch, algo, ex
         policy = SB3Policy(model)
         assert type(policy.model).__name__ == algo.upper() and policy.normalizer is not None
         # a residual agent's env has its base's arguments (braking, θ_off) under the user's
-        want = {"episode_s": 2.0, "obs_version": 1}
+        want = {"episode_s": 2.0, "obs_version": 1, "preset": "paper_1hp_8_6"}  # v1's
         if "--residual" in extra:
             want.update(theta_off_deg=25.0, braking=True)
         if torque:

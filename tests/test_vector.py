@@ -6,7 +6,7 @@ import pytest
 
 import ev_srm_env  # noqa: F401
 from agents.vec_env import EVSRMVecEnv
-from ev_srm_env.params import PlantParams, SimParams
+from ev_srm_env.params import DEFAULT_PRESET, PlantParams, SimParams
 from ev_srm_env.vector import EVSRMBatch, EVSRMVectorEnv
 
 KWARGS = dict(episode_s=1.0, randomize=("grade", "load", "mass", "wind"))
@@ -72,7 +72,8 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_single_envs():
 
     n = 3
     batched = EVSRMVecEnv(n, **KWARGS)
-    single = DummyVecEnv([lambda: gym.make("EVSRM-v0", **KWARGS) for _ in range(n)])
+    single = DummyVecEnv([lambda: gym.make("EVSRM-v0", preset=DEFAULT_PRESET, **KWARGS)
+                          for _ in range(n)])
     batched.seed(4)
     single.seed(4)
     np.testing.assert_array_equal(batched.reset(), single.reset())

@@ -1,9 +1,9 @@
 """Build the look-up tables of the paper's two controllers (the package data's, rebuilt).
 
-    ev-srm-build-lut            # writes results/control_tables_paper_1hp_8_6.npz
-    ev-srm-build-lut --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz   # replaces the
+    ev-srm-build-lut            # the default preset: results/control_tables_paper_8_6_arcs.npz
+    ev-srm-build-lut --out ev_srm_env/data/control_tables_paper_8_6_arcs.npz   # replaces the
                                 # shipped tables (in a checkout: what a maintainer does)
-    ev-srm-build-lut --preset paper_8_6_arcs --out ev_srm_env/data/control_tables_paper_8_6_arcs.npz
+    ev-srm-build-lut --preset paper_1hp_8_6 --out ev_srm_env/data/control_tables_paper_1hp_8_6.npz
 
 (``python scripts/build_lut.py`` is the same command.)
 
@@ -29,7 +29,7 @@ import numpy as np
 
 from agents.commands.common import add_quiet, make_parser, progress
 from ev_srm_env import Plant
-from ev_srm_env.params import PRESETS, get_preset
+from ev_srm_env.params import DEFAULT_PRESET, PRESETS, get_preset
 from ev_srm_env.steady_state import (
     build_control_tables,
     envelope,
@@ -68,7 +68,7 @@ def plot(tables, path: Path, i_max: float) -> None:
 
 def main(argv=None) -> int:
     ap = make_parser(__doc__)
-    ap.add_argument("--preset", default="paper_1hp_8_6", choices=sorted(PRESETS),
+    ap.add_argument("--preset", default=DEFAULT_PRESET, choices=sorted(PRESETS),
                     help="the plant (default: the default preset)")
     ap.add_argument("--out", type=Path, default=None,
                     help="NPZ file to write (default results/control_tables_<preset>.npz; the "
@@ -81,7 +81,7 @@ def main(argv=None) -> int:
     if args.out is None:
         args.out = Path("results") / shipped_tables_path(args.preset).name
     if args.figure is None:
-        args.figure = str(Path("results") / ("lut.png" if args.preset == "paper_1hp_8_6"
+        args.figure = str(Path("results") / ("lut.png" if args.preset == DEFAULT_PRESET
                                              else f"lut_{args.preset}.png"))
     if args.out.suffix != ".npz":
         ap.error(f"--out: an .npz file, got {str(args.out)!r}")

@@ -70,9 +70,7 @@ def check_env(parser: argparse.ArgumentParser, flag: str, env_kwargs: dict, **fi
     """Makes the env once with ``env_kwargs`` (the user's, from ``flag``) and ``fixed`` (what
     the command sets itself, e.g. ``scenario``); a parser error naming ``flag`` if it names one
     of ``fixed`` or the env refuses them (an unknown argument, a value out of range)."""
-    import gymnasium as gym
-
-    from agents.evaluate import ENV_ID
+    from agents.evaluate import make_benchmark_env
 
     clash = sorted(set(env_kwargs) & set(fixed))
     if clash:
@@ -81,7 +79,7 @@ def check_env(parser: argparse.ArgumentParser, flag: str, env_kwargs: dict, **fi
         parser.error(f"{flag}: {clash} are set by the command itself"
                      + (f" (use {', '.join(own)})" if own else ""))
     try:
-        gym.make(ENV_ID, **fixed, **env_kwargs).close()
+        make_benchmark_env(**fixed, **env_kwargs).close()
     except (TypeError, ValueError) as err:
         parser.error(f"{flag}: {one_line(err)}")
 

@@ -1,8 +1,8 @@
 """Reproduce the paper's experiments with its two controllers (Tables 1 and 2, figs 7–10).
 
-    ev-srm-reproduce                 # the main job of scripts/demo.sh
+    ev-srm-reproduce                 # the main job of scripts/demo.sh, the default preset
     ev-srm-reproduce --out . --seeds 0   # (= python scripts/reproduce_paper.py …)
-    ev-srm-reproduce --preset paper_8_6_arcs --out results/paper_8_6_arcs   # the pole-arc preset
+    ev-srm-reproduce --preset paper_1hp_8_6 --out results/paper_1hp_8_6   # the first calibration
 
 Runs the normal (fixed-angle) and the proposed (look-up-table) controller of
 :mod:`agents.baselines` on ``paper_cycle`` and ``paper_braking`` for three seeds (the initial
@@ -29,7 +29,7 @@ import numpy as np
 from agents.commands.common import add_quiet, make_parser, progress
 from agents.evaluate import write_table
 from agents.paper import POLICIES, SCENARIOS, check_claims, run_experiments, waveform
-from ev_srm_env.params import PRESETS, get_preset
+from ev_srm_env.params import DEFAULT_PRESET, PRESETS, get_preset
 from ev_srm_env.plant import Plant
 from ev_srm_env.steady_state import envelope, load_control_tables, shipped_tables_for
 
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
                     help="env seeds (the initial rotor angle); claims must hold for each, the "
                          "figures show the first")
-    ap.add_argument("--preset", default="paper_1hp_8_6", choices=sorted(PRESETS),
+    ap.add_argument("--preset", default=DEFAULT_PRESET, choices=sorted(PRESETS),
                     help="the plant (default: the default preset); the package must ship its "
                          "control tables")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")

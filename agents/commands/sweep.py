@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from agents.commands.common import add_quiet, make_parser, one_line
-from ev_srm_env.params import PRESETS, PlantParams, get_preset
+from ev_srm_env.params import DEFAULT_PRESET, PRESETS, PlantParams, get_preset
 from ev_srm_env.steady_state import (
     build_control_tables_many,
     envelope,
@@ -54,7 +54,7 @@ def parse_vary(text: str) -> tuple[str, str, tuple[float, ...]]:
     part, dot, field = name.strip().partition(".")
     if not (sep and dot):
         raise ValueError(f"{text!r} is not <part>.<field>=<factor>,…")
-    base = get_preset("paper_1hp_8_6")
+    base = get_preset()
     if part not in PARTS or not hasattr(getattr(base, part), "_fields"):
         raise ValueError(f"{part!r} is no part of PlantParams; use one of {', '.join(PARTS)}")
     fields = getattr(base, part)._fields
@@ -105,7 +105,7 @@ def summary(tables) -> dict[str, float]:
 
 def main(argv=None) -> int:
     ap = make_parser(__doc__)
-    ap.add_argument("--preset", default="paper_1hp_8_6", choices=sorted(PRESETS),
+    ap.add_argument("--preset", default=DEFAULT_PRESET, choices=sorted(PRESETS),
                     help="the design the factors apply to")
     ap.add_argument("--vary", action="append", default=[],
                     help="<part>.<field>=<factor>,… (repeatable: every combination)")
