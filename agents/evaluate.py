@@ -191,8 +191,8 @@ def _zoo_files(model: Path, conf: Path, note: str) -> ModelFiles:
     args = _zoo_yaml(conf / "args.yml") if (conf / "args.yml").is_file() else {}
     found = [f"{conf.name}/{n}" for n in ("config.yml", "args.yml") if (conf / n).is_file()]
     env_id = args.get("env") or conf.name
-    if env_id not in ("EVSRM-v0", "EVSRM-v1"):
-        raise ValueError(f"{conf}: an rl-zoo3 run of {env_id!r}, not of EVSRM-v0 or EVSRM-v1")
+    if env_id not in ("EVSRM-v0", "EVSRM-v1", "EVSRM-v2"):  # v2: v1 with its own preset
+        raise ValueError(f"{conf}: an rl-zoo3 run of {env_id!r}, not of EVSRM-v0, v1 or v2")
     kwargs = {"obs_version": 0, **gym.spec(env_id).kwargs, **(args.get("env_kwargs") or {})}
     if (conf / "env_kwargs.yml").is_file():
         kwargs.update(_zoo_yaml(conf / "env_kwargs.yml"))

@@ -130,6 +130,21 @@ def _saved(tmp_path, layout, wrapper=None):
     return run, model, venv
 
 
+def test_an_rl_zoo3_run_of_v2_loads_onto_v2s_plant_and_another_id_is_refused(tmp_path):
+    """The harness makes EVSRM-v1 with the run's id's registered arguments, so a run of
+    EVSRM-v2 acts on the default preset; a run of another env is refused by name."""
+    run, _, _ = _saved(tmp_path, "rl-zoo3")
+    conf = run / "EVSRM-v1"
+    args = (conf / "args.yml").read_text()
+    assert args.count("- EVSRM-v1\n") == 1  # rl-zoo3 dumps an OrderedDict: [env, EVSRM-v1]
+    (conf / "args.yml").write_text(args.replace("- EVSRM-v1\n", "- EVSRM-v2\n"))
+    policy = make_policy(str(run), None)
+    assert policy.env_kwargs["preset"] == "paper_8_6_arcs"
+    (conf / "args.yml").write_text(args.replace("- EVSRM-v1\n", "- CartPole-v1\n"))
+    with pytest.raises(ValueError, match="an rl-zoo3 run of 'CartPole-v1', not of EVSRM-v0"):
+        make_policy(str(run), None)
+
+
 @pytest.mark.parametrize("layout", ["ev-srm-env", "sb3", "rl-zoo3"])
 def test_every_saved_layout_loads_and_acts_as_sb3_predicts_on_the_same_observations(tmp_path,
                                                                                     layout):

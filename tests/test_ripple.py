@@ -50,6 +50,22 @@ def test_the_shipped_map_is_what_the_fit_gives_and_names_its_plant():
 
 
 @pytest.mark.slow
+def test_a_map_fitted_on_the_default_preset_serves_ev_srm_v2_and_not_v1():
+    """The shipped map is EVSRM-v1's plant's: EVSRM-v2 refuses it, naming the remedy, and takes
+    one fitted on its plant (measured: R² 0.70 on the held-out seed, 0.87 for the shipped)."""
+    from ev_srm_env.params import get_preset
+
+    with pytest.raises(ValueError, match=r"fit_ripple_map\(params=\.\.\.\)"):
+        gym.make("EVSRM-v2", action_mode="torque", torque_ripple=True)
+    fitted = fit_ripple_map(params=get_preset())
+    assert fitted.r2 > 0.5
+    env = gym.make("EVSRM-v2", action_mode="torque", torque_ripple=fitted)
+    assert fitted.check(env) is fitted
+    with pytest.raises(ValueError, match="fitted on another motor"):
+        fitted.check(make_env("lut_2dof_rc", "ece15"))
+
+
+@pytest.mark.slow
 def test_the_compensated_controller_tracks_the_validation_cycles_better_at_no_more_copper():
     """ECE-15 and EUDC (validation, seeds 0–2): at least 12 % less speed RMSE than the 2-DOF
     controller it compensates, at no more copper loss."""
