@@ -27,6 +27,7 @@ from ev_srm_env.steady_state import (
     control_fingerprint,
     load_control_tables,
     shipped_tables_for,
+    shipped_tables_path,
 )
 
 from .paper import CRUISE, Claim, check_claims, run_experiments
@@ -121,7 +122,7 @@ def tables_for(params: PlantParams, rebuild: bool) -> ControlTables:
     calibrated preset's), else built (:func:`~ev_srm_env.steady_state.build_control_tables`'
     grids: the currents to the limit, the torque commands past the proposed sweep's peak)."""
     if not rebuild:
-        base = load_control_tables(plant=Plant(get_preset(BASE)))
+        base = load_control_tables(shipped_tables_path(BASE))
         return base._replace(fingerprint=control_fingerprint(Plant(params)))
     return _built_tables(params)
 

@@ -31,7 +31,7 @@ from agents.evaluate import write_table
 from agents.paper import POLICIES, SCENARIOS, check_claims, run_experiments, waveform
 from ev_srm_env.params import DEFAULT_PRESET, PRESETS, get_preset
 from ev_srm_env.plant import Plant
-from ev_srm_env.steady_state import envelope, load_control_tables, shipped_tables_for
+from ev_srm_env.steady_state import envelope, load_control_tables
 
 STYLE = {"fixed": dict(color="tab:blue", label="normal (1°/16°)"),
          "lut": dict(color="tab:red", label="proposed (LUT, 25°)")}
@@ -128,11 +128,11 @@ def main(argv=None) -> int:
     if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
         ap.error(f"--seeds: distinct seeds ≥ 0, got {args.seeds}")
     params = get_preset(args.preset)
-    if shipped_tables_for(Plant(params)) is None:
-        ap.error(f"--preset {args.preset}: the package ships no control tables for it (build "
-                 f"them with python scripts/build_lut.py --preset {args.preset} --out "
-                 f"ev_srm_env/data/control_tables_{args.preset}.npz)")
-    tables = load_control_tables(plant=Plant(params))
+    plant = Plant(params)
+    try:  # the package must ship the preset's tables (the error names the remedy)
+        tables = load_control_tables(plant=plant)
+    except ValueError as err:
+        ap.error(f"--preset {args.preset}: {err}")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
     first = {sc: {pol: recs[0] for (pol, s), (_, recs) in runs.items() if s == sc}
              for sc in ("paper_cycle", "paper_braking")}
     bar.set_description("figures")
-    figure_cycle(first["paper_cycle"], tables, args.out / "paper_cycle.png", Plant(params))
+    figure_cycle(first["paper_cycle"], tables, args.out / "paper_cycle.png", plant)
     bar.update(1)
     figure_braking(first["paper_braking"], args.out / "paper_braking.png")
     bar.update(1)
