@@ -1,4 +1,5 @@
-"""Ship a trained run's best model as the project's agent (``agents/trained/EVSRM-v1``).
+"""Ship a trained run's best model (``scripts/train.py``'s or ``scripts/distill.py``'s) as the
+project's agent (``agents/trained/EVSRM-v1``).
 
     python scripts/ship_agent.py runs/EVSRM-v1__ppo__0
 
@@ -26,7 +27,8 @@ from agents.train import Args, command_line
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("run", type=Path, help="a run folder of scripts/train.py")
+    ap.add_argument("run", type=Path,
+                    help="a run folder of scripts/train.py or scripts/distill.py")
     ap.add_argument("--out", type=Path, default=SHIPPED_AGENT.parent,
                     help="the shipped agent's folder (in the package)")
     args = ap.parse_args(argv)
@@ -54,6 +56,8 @@ def main(argv=None) -> int:
                          ("validation.jsonl", "eval/validation.jsonl")):  # the run's record
         if (args.run / source).is_file():
             shutil.copy(args.run / source, args.out / name)
+        else:  # e.g. a distilled run has no multiplier: no stale record may stay
+            (args.out / name).unlink(missing_ok=True)
     residual = Residual.load(args.run / "best")
     if residual is not None:
         residual.save(args.out)
@@ -69,6 +73,8 @@ def main(argv=None) -> int:
                 "n_envs": saved["n_envs"], "hyperparams": saved["hyperparams"],
                 "command": command,
                 "machine": "2 CPU cores, one torch thread, no GPU"}
+    if "method" in saved:  # e.g. scripts/distill.py's: how a model not trained by RL was made
+        training["method"] = saved["method"]
     (args.out / "training.json").write_text(json.dumps(training, indent=2) + "\n")
     print(json.dumps(training, indent=2))
     return 0

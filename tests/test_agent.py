@@ -59,3 +59,16 @@ def test_plain_sb3_runs_the_shipped_agent_as_the_harness_does():
         speeds.append(infos[0]["v"])
     _, records = evaluate("agent", "us06", seeds=(0,))
     np.testing.assert_array_equal(np.array(speeds), records[0]["v"])
+
+
+def test_the_shipped_agent_cuts_its_bases_error_on_a_validation_cycle():
+    """The distilled correction (docs/benchmark.md): on ECE-15 (validation, seed 0) the agent
+    tracks at most 0.6 × its base alone (the same env with a zero correction, lut_2dof_sa in
+    the env), at no more than 2 % more copper and with no fault."""
+    kwargs = json.loads((FOLDER / "env_kwargs.json").read_text())
+    agent, _ = evaluate("agent", "ece15", seeds=(0,))
+    base, _ = evaluate(lambda obs: np.zeros(1, dtype=np.float32), "ece15", seeds=(0,),
+                       env_kwargs=kwargs)
+    assert agent["faults"] == base["faults"] == 0
+    assert agent["rmse"] < 0.6 * base["rmse"]
+    assert agent["e_cu"] < 1.02 * base["e_cu"]

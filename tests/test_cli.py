@@ -193,3 +193,25 @@ def test_a_training_stopped_by_ctrl_c_saves_its_final_model(tmp_path, monkeypatc
     assert status == 0 and "interrupted at 200 steps" in out  # 100 calls of 2 envs
     assert json.loads((run / "final" / "timing.json").read_text())["timesteps"] == 200
     assert (run / "final" / "model.zip").is_file() and (run / "best" / "best_model.zip").is_file()
+
+
+def test_the_pareto_table_compares_the_agent_with_the_best_classical_setting_at_equal_copper():
+    """pareto.md's rows: per scenario, the classical point of least RMSE among those spending no
+    more copper and faulting no more often than the agent; none when every one spends more;
+    the agent's own and another agent's points never count as classical."""
+    from agents.commands.compare import pareto_rows
+
+    points = [("lut_2dof_sa", "zeta=6", "udds", 0.0010, 175.0, 0),
+              ("lut_2dof_sa", "zeta=1", "udds", 0.0020, 170.0, 0),
+              ("lut_ffp", "omega_n=100", "udds", 0.0001, 180.0, 0),  # more copper
+              ("lut", "", "udds", 0.0005, 160.0, 1),                   # more faults
+              ("agent 2 (x)", "", "udds", 0.00001, 1.0, 0),
+              ("agent", "", "udds", 0.0004, 176.0, 0),
+              ("lut", "", "hwfet", 0.001, 90.0, 0),
+              ("agent", "", "hwfet", 0.0002, 80.0, 0)]
+    rows = pareto_rows(points)
+    assert rows[0]["classical"] == "lut_2dof_sa zeta=6"
+    assert rows[0]["ratio"] == pytest.approx(0.4)
+    assert rows[1]["scenario"] == "hwfet" and rows[1]["classical"] is None
+    with pytest.raises(ValueError, match="no point of 'agent'"):
+        pareto_rows([p for p in points if p[0] != "agent"])

@@ -17,7 +17,8 @@ was tuned on). Per scenario the reference is the classical controller with the l
 and the goal is the issue's: the agent's RMSE at most 0.75 × the reference's, at no more copper
 loss, and no fault. Writes ``benchmark.md`` / ``.csv`` (the goal check), ``agent_metrics.md`` /
 ``.csv`` (every metric of every controller) and ``agent.png`` (speed traces); with ``--pareto``
-also ``pareto.png`` and ``pareto.csv``: speed RMSE against copper loss per scenario for the
+also ``pareto.png``, ``pareto.csv`` and ``pareto.md`` (the agent against the best classical
+setting at no more copper, :func:`pareto_rows`): speed RMSE against copper loss per scenario for the
 classical controllers over their preview weight (``lut_preview``) and speed-loop bandwidth
 (``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), ``lut_2dof_sa`` and ``lut_ffpi_sa`` over their
 PI's damping ζ (at their tuned ω_n), the paper's two controllers and the agents.
@@ -124,6 +125,7 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
         w = csv.writer(f)
         w.writerow(["controller", "setting", "scenario", "rmse", "e_cu", "faults"])
         w.writerows(points)
+    write_pareto_table(points, out / "pareto.md", split.name)
     scenarios = [s for s, _, _ in split.jobs()]
     fig, axes = plt.subplots(2, (len(scenarios) + 1) // 2, figsize=(4 * ((len(scenarios) + 1)
                                                                          // 2), 7))
@@ -149,6 +151,49 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
     fig.tight_layout()
     fig.savefig(out / "pareto.png", dpi=80)
     plt.close(fig)
+
+
+def pareto_rows(points, agent: str = "agent") -> list[dict]:
+    """Per scenario of ``points`` (the rows of ``pareto.csv``: controller, setting, scenario,
+    rmse in m/s, e_cu in J, faults): ``agent``'s point and the classical setting of least RMSE
+    among those that spend no more copper than it and fault no more often (None if none
+    does): the comparison at equal copper that the Pareto figure shows."""
+    classical = set(CLASSICAL)
+    rows = []
+    for scenario in dict.fromkeys(p[2] for p in points):
+        mine = [p for p in points if p[0] == agent and p[2] == scenario]
+        if not mine:
+            raise ValueError(f"no point of {agent!r} for {scenario!r}")
+        a = mine[0]
+        within = [p for p in points if p[0] in classical and p[2] == scenario
+                  and p[4] <= a[4] and p[5] <= a[5]]
+        best = min(within, key=lambda p: p[3]) if within else None
+        rows.append({"scenario": scenario, "agent_rmse": a[3], "agent_e_cu": a[4],
+                     "classical": None if best is None else f"{best[0]} {best[1]}".strip(),
+                     "classical_rmse": None if best is None else best[3],
+                     "classical_e_cu": None if best is None else best[4],
+                     "ratio": None if best is None else a[3] / best[3]})
+    return rows
+
+
+def write_pareto_table(points, md: Path, split: str, agent: str = "agent") -> None:
+    """``pareto.md``: :func:`pareto_rows` as a table."""
+    lines = [f"Split `{split}`: the agent against the best classical setting of the Pareto "
+             f"sweep that spends no more copper and faults no more often "
+             f"(`python scripts/compare_agent.py --pareto`). The setting is picked on this "
+             f"split, so the comparison can only favour the classical side: a report, not a "
+             f"choice.", "",
+             "| scenario | agent RMSE (m/s) | agent copper (J) | best classical at ≤ that copper "
+             "| its RMSE (m/s) | its copper (J) | RMSE ratio |", "|---|---|---|---|---|---|---|"]
+    for r in pareto_rows(points, agent):
+        if r["classical"] is None:
+            lines.append(f"| {r['scenario']} | {r['agent_rmse']:.5f} | {r['agent_e_cu']:.1f} | "
+                         f"none spends as little | – | – | – |")
+        else:
+            lines.append(f"| {r['scenario']} | {r['agent_rmse']:.5f} | {r['agent_e_cu']:.1f} | "
+                         f"{r['classical']} | {r['classical_rmse']:.5f} | "
+                         f"{r['classical_e_cu']:.1f} | {r['ratio']:.2f} |")
+    md.write_text("\n".join(lines) + "\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
