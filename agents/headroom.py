@@ -40,6 +40,16 @@ if TYPE_CHECKING:
     from ev_srm_env.env import EVSRMEnv
 
 
+def speed_inertia(base: EVSRMEnv) -> float:
+    """The rigid drivetrain's inertia of ``base`` (an unwrapped env) in the speed loop's units,
+    N·m·s per m/s: J_eq·GR/r, J_eq the motor's and the load's inertia (kg·m², nominal
+    parameters), GR/r the env's ω_scale/v_scale (rad/m). Divided by the control period it is
+    the torque that removes a speed error of 1 m/s in one period, which the oracles' learning
+    gain g scales."""
+    p = base.base_params
+    return (p.motor.j_m + p.load_inertia) * base.omega_scale / base.v_scale
+
+
 class SequencePolicy(TwoDofPolicy):
     """The tuned 2-DOF controller plus a torque sequence ``sequence`` (N·m, one entry per control
     period from the episode's start; 0 past its end) added to its feed-forward, so the speed
@@ -79,9 +89,7 @@ def learn_sequence(scenario: str, seed: int = 0, iterations: int = 15, gain: flo
     env = make_env("lut_2dof", scenario, **(env_kwargs or {}))
     try:
         base = cast("EVSRMEnv", env.unwrapped)
-        p = base.base_params
-        per_speed = (p.motor.j_m + p.load_inertia) * base.omega_scale / base.v_scale
-        step_gain = gain * per_speed / base.control_dt  # N·m per m/s of error
+        step_gain = gain * speed_inertia(base) / base.control_dt  # N·m per m/s of error
         d = np.zeros(base.max_steps)
         history, faults, sequences = [], [], []
         for _ in range(iterations):

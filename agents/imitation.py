@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -52,15 +51,19 @@ import numpy as np
 
 from ev_srm_env.splits import TRAIN_SEED_LIMIT
 
+from .baselines import TUNED, ff_preview, ffp_gain, ffpi_gain
 from .evaluate import make_benchmark_env
+from .headroom import speed_inertia
 
 if TYPE_CHECKING:
     from ev_srm_env.env import EVSRMEnv
 
 ENV_KWARGS = {
     "obs_version": 2, "action_mode": "torque", "braking": True, "torque_feedforward": True,
-    "torque_kp": 169.9, "torque_ki": 212.4, "torque_correction": 0.5,
-    "preview_s": [0.01, 0.2, 0.3], "torque_shift_adaptive": True, "torque_ripple": True}
+    "torque_kp": ffp_gain(TUNED["lut_2dof_sa"]["omega_n"], zeta=TUNED["lut_2dof_sa"]["zeta"]),
+    "torque_ki": ffpi_gain(TUNED["lut_2dof_sa"]["omega_n"]), "torque_correction": 0.5,
+    "preview_s": list(ff_preview(TUNED["lut_2dof"]["horizon"])),
+    "torque_shift_adaptive": True, "torque_ripple": True}
 """The distilled agent's env (``EVSRM-v1``'s arguments): the torque interface around
 ``lut_2dof_sa`` (the feed-forward, its PI at ω_n = 15 rad/s with ζ = 6, the shift adaptation and
 the ripple map), a correction of ±0.5 N·m, and the rotor angle observed: the shipped PPO agent's
@@ -102,9 +105,7 @@ def oracle_episode(env, seed: int, iterations: int = 8, gain: float = 0.3,
     if base.torque_correction is None or env.action_space.shape != (1,):
         raise ValueError("oracle_episode needs the torque interface with a base and a "
                          "torque_correction (one action: the correction)")
-    p = base.base_params
-    per_speed = (p.motor.j_m + p.load_inertia) * base.omega_scale / base.v_scale  # N·m·s per m/s
-    step_gain = gain * per_speed / base.control_dt / base.torque_correction
+    step_gain = gain * speed_inertia(base) / base.control_dt / base.torque_correction
     if copper_budget is not None:
         _check("copper_budget", copper_budget, 0.5, 2.0)
     d = np.zeros(base.max_steps)
@@ -374,8 +375,3 @@ def save_student(folder: str | Path, model, normalizer, env_kwargs: dict,
     (folder / "training.json").write_text(json.dumps(training, indent=2))
     return folder
 
-
-def timer() -> Callable[[], float]:
-    """Minutes since the call."""
-    start = time.perf_counter()
-    return lambda: (time.perf_counter() - start) / 60.0

@@ -64,7 +64,7 @@ def main(argv=None) -> int:
 
     from agents import imitation as im
     from agents.callbacks import benchmark_score, best_classical, split_metrics
-    from agents.evaluate import ENV_ID, SB3Policy
+    from agents.evaluate import ENV_ID, SB3Policy, make_benchmark_env
     from ev_srm_env.splits import VALIDATION
 
     torch.set_num_threads(1)
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     if not isinstance(env_kwargs, dict):
         ap.error(f"--env-kwargs: a JSON object of env arguments, got {args.env_kwargs}")
     try:  # the env and the oracle's settings, before any work
-        im.make_benchmark_env(**im.TRAINING_PROFILES, **env_kwargs).close()
+        make_benchmark_env(**im.TRAINING_PROFILES, **env_kwargs).close()
     except (TypeError, ValueError) as err:
         ap.error(f"--env-kwargs: {' '.join(str(err).split())}")
     if env_kwargs.get("torque_correction") is None:
@@ -87,8 +87,10 @@ def main(argv=None) -> int:
         ap.error(f"{run} exists: remove it or choose another --seed or --out")
     command = "python scripts/distill.py " + " ".join(shlex.quote(a) for a in (
         argv if argv is not None else sys.argv[1:]))
-    minutes = im.timer()
     start = time.perf_counter()
+
+    def minutes() -> float:
+        return (time.perf_counter() - start) / 60.0
     print("validation reference (the classical controllers)...", flush=True)
     reference = best_classical(VALIDATION, env_kwargs)
     data_o, data_a, data_g, episodes, scores, steps = [], [], [], [], [], []
