@@ -43,12 +43,13 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from ev_srm_env import _validate as V
 from ev_srm_env.splits import TRAIN_SEED_LIMIT
 
 from .baselines import TUNED, ff_preview, ffp_gain, ffpi_gain
@@ -68,21 +69,14 @@ ENV_KWARGS = {
 ``lut_2dof_sa`` (the feed-forward, its PI at ω_n = 15 rad/s with ζ = 6, the shift adaptation and
 the ripple map), a correction of ±0.5 N·m, and the rotor angle observed: the shipped PPO agent's
 (run 20, shipped before the distilled agent), less its reward weights, which the distillation
-does not use."""
+does not use. ``scripts/distill.py`` scores each student both as it is and with no correction
+at standstill (``torque_correction_standstill=False``: run 27's network spent 0.4 of its 0.57 J
+over ``lut_2dof_sa`` on ECE-15 at rest) and keeps the better."""
 
 TRAINING_PROFILES: dict[str, Any] = {"scenario": "random", "randomize": (), "random_drive": 1.0}
 """The training profiles of the distilled agent: the training split's ``random`` scenario with
 every segment a regulation-like drive and no randomisation (run 20's, the PPO agent shipped
 before)."""
-
-
-def _check(name: str, value, lo: float, hi: float, integer: bool = False) -> None:
-    ok = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)) if integer else (
-        isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
-        and math.isfinite(float(value)))
-    if not ok or not lo <= value <= hi:
-        kind = "an integer" if integer else "a number"
-        raise ValueError(f"{name} must be {kind} in [{lo}, {hi}], got {value!r}")
 
 
 def oracle_episode(env, seed: int, iterations: int = 8, gain: float = 0.3,
@@ -93,34 +87,41 @@ def oracle_episode(env, seed: int, iterations: int = 8, gain: float = 0.3,
     learning gain ``gain``. With ``student`` (raw observation → normalised action) the action is
     clip(student(o) + d[k]) and d is learnt around it. With ``copper_budget`` (a share of the
     first run's copper loss) the copper loss is a constraint: the best run is the one of least
-    RMSE whose copper loss is within the budget. (A leaky update, d ← (1 − λ)·d + …, with λ a
-    multiplier raised while the copper is over the budget, still spent 0.5–0.7 % more copper
-    than the first run on ECE-15 after 8–12 runs: docs/history.md, run 24.) Returns ``obs``
+    RMSE whose copper loss is within the budget. In an env with
+    ``torque_correction_standstill=False`` a step at standstill (``env.standstill``) ignores the
+    action, so the oracle's correction and label there are 0. (A leaky update,
+    d ← (1 − λ)·d + …, with λ a multiplier raised while the copper is over the budget, still
+    spent 0.5–0.7 % more copper than the first run on ECE-15 after 8–12 runs: docs/history.md,
+    run 24.) Returns ``obs``
     (the best run's observations before each step, float32, (T, n)), ``actions`` (its
     actions, (T, 1)), ``rmse`` (m/s) and ``e_cu`` (J) per run, ``faults`` per run and
     ``best`` (:func:`select_run`'s choice) and ``steps`` (the env steps of all runs)."""
-    _check("iterations", iterations, 1, 1000, integer=True)
-    _check("gain", gain, 1e-6, 1.0)
+    V.number("iterations", iterations, lo=1, hi=1000, integer=True)
+    V.number("gain", gain, lo=1e-6, hi=1.0)
     base = cast("EVSRMEnv", env.unwrapped)
     if base.torque_correction is None or env.action_space.shape != (1,):
         raise ValueError("oracle_episode needs the torque interface with a base and a "
                          "torque_correction (one action: the correction)")
     step_gain = gain * speed_inertia(base) / base.control_dt / base.torque_correction
     if copper_budget is not None:
-        _check("copper_budget", copper_budget, 0.5, 2.0)
+        V.number("copper_budget", copper_budget, lo=0.5, hi=2.0)
     d = np.zeros(base.max_steps)
     reach = 2.0 if student else 1.0
+    gate = not base.torque_correction_standstill
     budget = math.inf
     runs: list[dict[str, Any]] = []
     for _ in range(iterations):
         obs, _ = env.reset(seed=seed)
-        rows_o, rows_a, errors = [], [], []
+        rows_o, rows_a, errors, idle = [], [], [], []
         info: dict[str, Any] = {}
         e_cu = 0.0
         done, k = False, 0
         while not done:
             a = d[k] + (_one(student(obs)) if student else 0.0)
             a = min(1.0, max(-1.0, a))
+            if gate and base.standstill:  # the env ignores the action: so does the label
+                a = 0.0
+                idle.append(k)
             rows_o.append(obs)
             rows_a.append(a)
             obs, _, terminated, truncated, info = env.step(np.array([a], dtype=np.float32))
@@ -136,6 +137,7 @@ def oracle_episode(env, seed: int, iterations: int = 8, gain: float = 0.3,
             budget = copper_budget * runs[0]["e_cu"]
         d = d.copy()  # beyond ±1 (±2 around a student) the clipped action cannot follow it
         d[:e.size] = np.clip(d[:e.size] + step_gain * e, -reach, reach)
+        d[idle] = 0.0
     best = select_run(runs, budget)
     return {"obs": runs[best]["obs"], "actions": runs[best]["actions"],
             "rmse": [r["rmse"] for r in runs], "e_cu": [r["e_cu"] for r in runs],
@@ -178,6 +180,25 @@ class _Student:
         return self.policy.predict(obs[None, :], deterministic=True)[0][0]
 
 
+def _imap(fn: Callable, jobs: list, processes: int) -> Iterator:
+    """``fn`` over ``jobs`` in order, on ``processes`` forked worker processes (here if 1); an
+    error or Ctrl-C terminates the workers instead of waiting for their other jobs."""
+    if processes == 1:
+        yield from map(fn, jobs)
+        return
+    import multiprocessing as mp
+
+    pool = mp.get_context("fork").Pool(processes)
+    try:
+        yield from pool.imap(fn, jobs)
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.close()
+        pool.join()
+
+
 def _oracle_job(job: tuple) -> dict[str, Any]:
     env_kwargs, seed, iterations, gain, student, copper_budget = job
     import torch
@@ -193,6 +214,22 @@ def _oracle_job(job: tuple) -> dict[str, Any]:
     return out
 
 
+def check_env_kwargs(env_kwargs) -> None:
+    """Refuses, naming the fault, ``env_kwargs`` that are not the oracle's kind of env: not a
+    dict, a training profiles' own argument (:data:`TRAINING_PROFILES`), no
+    ``torque_correction``, or arguments the env refuses (built once to check)."""
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict of env arguments, got {env_kwargs!r}")
+    clash = sorted(set(env_kwargs) & set(TRAINING_PROFILES))
+    if clash:
+        raise ValueError(f"env_kwargs: {clash} are the training profiles' own "
+                         f"({TRAINING_PROFILES})")
+    if env_kwargs.get("torque_correction") is None:
+        raise ValueError("env_kwargs: the oracle needs the torque interface with a base and a "
+                         "torque_correction (e.g. agents.imitation.ENV_KWARGS)")
+    make_benchmark_env(**TRAINING_PROFILES, **env_kwargs).close()
+
+
 def collect(env_kwargs: dict, seeds, iterations: int = 8, gain: float = 0.3,
             student: str | Path | None = None, processes: int = 2,
             copper_budget: float | None = None,
@@ -204,60 +241,34 @@ def collect(env_kwargs: dict, seeds, iterations: int = 8, gain: float = 0.3,
     processes. Returns ``obs`` (N, n), ``actions`` (N, 1), ``groups`` (N: each period's
     profile, 0, 1, …), ``episodes`` (per seed: its seed, the RMSE, m/s, and copper, J, of the
     oracle's first run, the base or the student alone, and of its best) and ``env_steps``."""
-    _check("iterations", iterations, 1, 1000, integer=True)
-    _check("gain", gain, 1e-6, 1.0)
+    V.number("iterations", iterations, lo=1, hi=1000, integer=True)
+    V.number("gain", gain, lo=1e-6, hi=1.0)
     if copper_budget is not None:
-        _check("copper_budget", copper_budget, 0.5, 2.0)
-    if not isinstance(env_kwargs, dict):
-        raise ValueError(f"env_kwargs must be a dict of env arguments, got {env_kwargs!r}")
-    clash = sorted(set(env_kwargs) & set(TRAINING_PROFILES))
-    if clash:
-        raise ValueError(f"env_kwargs: {clash} are the training profiles' own "
-                         f"({TRAINING_PROFILES})")
-    if env_kwargs.get("torque_correction") is None:
-        raise ValueError("env_kwargs: the oracle needs the torque interface with a base and a "
-                         "torque_correction (e.g. agents.imitation.ENV_KWARGS)")
+        V.number("copper_budget", copper_budget, lo=0.5, hi=2.0)
+    check_env_kwargs(env_kwargs)
     seeds = [int(s) for s in seeds]
     bad = [s for s in seeds if not 0 <= s < TRAIN_SEED_LIMIT]
     if bad or not seeds:
         raise ValueError(f"seeds must be training seeds in [0, {TRAIN_SEED_LIMIT}), got "
                          f"{bad or 'none'}")
-    _check("processes", processes, 1, 64, integer=True)
+    V.number("processes", processes, lo=1, hi=64, integer=True)
     jobs = [(env_kwargs, s, iterations, gain, str(student) if student else None, copper_budget)
             for s in seeds]
-    results: Iterable[dict[str, Any]]
-    if processes == 1:
-        results = map(_oracle_job, jobs)
-        pool = None
-    else:
-        import multiprocessing as mp
-
-        pool = mp.get_context("fork").Pool(processes)
-        results = pool.imap(_oracle_job, jobs)
     obs, actions, groups, episodes, steps = [], [], [], [], 0
-    try:
-        for n, out in enumerate(results):
-            obs.append(out["obs"])
-            actions.append(out["actions"])
-            groups.append(np.full(out["obs"].shape[0], n))
-            steps += out["steps"]
-            b = out["best"]
-            episodes.append({"seed": out["seed"], "rmse_start": out["rmse"][0],
-                             "rmse_oracle": out["rmse"][b], "e_cu_start": out["e_cu"][0],
-                             "e_cu_oracle": out["e_cu"][b], "best_run": b,
-                             "fault": out["faults"][b]})
-            if log:
-                e = episodes[-1]
-                log(f"seed {e['seed']}: {e['rmse_start'] * 1e3:.3f} -> "
-                    f"{e['rmse_oracle'] * 1e3:.3f} mm/s (run {b})")
-    except BaseException:
-        if pool is not None:  # an error or Ctrl-C: do not wait for the other jobs
-            pool.terminate()
-        raise
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    for n, out in enumerate(_imap(_oracle_job, jobs, processes)):
+        obs.append(out["obs"])
+        actions.append(out["actions"])
+        groups.append(np.full(out["obs"].shape[0], n))
+        steps += out["steps"]
+        b = out["best"]
+        episodes.append({"seed": out["seed"], "rmse_start": out["rmse"][0],
+                         "rmse_oracle": out["rmse"][b], "e_cu_start": out["e_cu"][0],
+                         "e_cu_oracle": out["e_cu"][b], "best_run": b,
+                         "fault": out["faults"][b]})
+        if log:
+            e = episodes[-1]
+            log(f"seed {e['seed']}: {e['rmse_start'] * 1e3:.3f} -> "
+                f"{e['rmse_oracle'] * 1e3:.3f} mm/s (run {b})")
     return {"obs": np.concatenate(obs), "actions": np.concatenate(actions),
             "groups": np.concatenate(groups), "episodes": episodes, "env_steps": steps}
 
@@ -288,9 +299,9 @@ def fit_policy(obs: np.ndarray, actions: np.ndarray, env_kwargs: dict, groups=No
                          f"{obs.shape} and {actions.shape}")
     if not (np.all(np.isfinite(obs)) and np.all(np.isfinite(actions))):
         raise ValueError("obs and actions must be finite")
-    _check("epochs", epochs, 1, 10_000, integer=True)
-    _check("batch_size", batch_size, 1, 1 << 20, integer=True)
-    _check("learning_rate", learning_rate, 1e-8, 1.0)
+    V.number("epochs", epochs, lo=1, hi=10_000, integer=True)
+    V.number("batch_size", batch_size, lo=1, hi=1 << 20, integer=True)
+    V.number("learning_rate", learning_rate, lo=1e-8, hi=1.0)
     if groups is not None:
         groups = np.asarray(groups).reshape(-1)
         if groups.shape[0] != obs.shape[0]:
@@ -364,12 +375,13 @@ def fit_policy(obs: np.ndarray, actions: np.ndarray, env_kwargs: dict, groups=No
 
 
 def save_student(folder: str | Path, model, normalizer, env_kwargs: dict,
-                 training: dict) -> Path:
-    """Writes the run folder (the layout of ``scripts/train.py``'s: ``model.zip``,
-    ``vecnormalize.pkl``, ``env_kwargs.json``, ``training.json``) and returns it."""
+                 training: dict, model_name: str = "model.zip") -> Path:
+    """Writes the run folder (the layout of ``scripts/train.py``'s: the model as
+    ``model_name``, ``vecnormalize.pkl``, ``env_kwargs.json``, ``training.json``) and returns
+    it."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    model.save(folder / "model.zip")
+    model.save(folder / model_name)
     normalizer.save(str(folder / "vecnormalize.pkl"))
     (folder / "env_kwargs.json").write_text(json.dumps(env_kwargs, indent=2))
     (folder / "training.json").write_text(json.dumps(training, indent=2))

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from . import _validate as V
 from ._validate import MAX_DURATION_S, ArgumentTypeError
 from .kernels import layout as L
-from .kernels.control import control_step, observe, serve_torque_action, to_physical
+from .kernels.control import ROLLBACK_SPEED, control_step, observe, serve_torque_action, to_physical
 from .magnetics import MagneticTables
 from .params import DEFAULT_PRESET, PRESETS, PlantParams, get_preset
 from .plant import Plant
@@ -145,6 +145,11 @@ class EVSRMEnv(gym.Env):
     angle's stroke phase φ and the motor speed ω (:mod:`ev_srm_env.ripple`; not while the window
     is turned): the classical ripple compensation of ``lut_2dof_rc``, so that with
     ``torque_kp``, ``torque_ki`` and the shift adaptation the base is ``lut_2dof_sa``.
+    With ``torque_correction_standstill=False`` (it needs ``torque_correction``) a step at
+    standstill (:attr:`standstill`: the reference and its three previews are 0 and
+    |v| < 1 cm/s) ignores the action: the base alone drives, and the observation's previous
+    action is 0. A correction has nothing to track there, and its current would be copper loss
+    only (the distilled agent's env, :mod:`agents.imitation`).
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -259,7 +264,8 @@ class EVSRMEnv(gym.Env):
     action_mode="on_current", theta_off_range_deg=(11.0, 40.0), braking=False,
     control_tables=None, obs_version=0, torque_feedforward=False, torque_kp=0.0,
     random_drive=0.0, torque_correction=None, torque_shift_adaptive=False,
-    render_mode=None, torque_ki=0.0, torque_ripple=False, preset=None)``.
+    render_mode=None, torque_ki=0.0, torque_ripple=False, preset=None,
+    torque_correction_standstill=True)``.
     ``control_tables`` (a :class:`~ev_srm_env.steady_state.ControlTables` built for this
     plant) serve the torque
     mode; ``obs_version`` 1 is ``EVSRM-v1``'s observation, 2 adds the rotor angle to it.
@@ -326,7 +332,7 @@ class EVSRMEnv(gym.Env):
                  torque_shift_adaptive: bool = False, render_mode: str | None = None,
                  torque_ki: float = 0.0,
                  torque_ripple: bool | str | os.PathLike | RippleMap = False,
-                 preset: str | None = None):
+                 preset: str | None = None, torque_correction_standstill: bool = True):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None,"
                              f" got {render_mode!r}")
@@ -406,6 +412,11 @@ class EVSRMEnv(gym.Env):
         if torque_correction is not None and not self._has_base():
             raise ValueError("torque_correction is the range of a correction of a base: it needs "
                              "torque_feedforward=True, torque_kp > 0 or torque_ki > 0")
+        self.torque_correction_standstill = V.flag("torque_correction_standstill",
+                                                   torque_correction_standstill)
+        if not torque_correction_standstill and torque_correction is None:
+            raise ValueError("torque_correction_standstill=False switches a correction off at "
+                             "standstill: it needs torque_correction")
         self.torque_shift_adaptive = V.flag("torque_shift_adaptive", torque_shift_adaptive)
         if torque_shift_adaptive and not (action_mode == "torque" and braking):
             raise ValueError("torque_shift_adaptive turns the torque mode's command to the "
@@ -670,6 +681,8 @@ class EVSRMEnv(gym.Env):
             raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
                                "before step()")
         a = self._check_action(action)
+        if not self.torque_correction_standstill and self.standstill:
+            a = np.zeros_like(a)  # the base alone drives (the class docstring)
         applied = self._schedule[self._steps]  # the disturbances in force during this step
         plant = self.plant
         trace = (np.zeros((-(-self.n_sub // 10), L.trace_width(plant.phases))) if self.render_mode
@@ -699,6 +712,16 @@ class EVSRMEnv(gym.Env):
         truncated = self._steps >= self.max_steps and fault is None
         self._ended = truncated or fault is not None
         return self._obs.copy(), float(reward), fault is not None, bool(truncated), info
+
+    @property
+    def standstill(self) -> bool:
+        """Whether the coming step is at standstill: the reference (m/s) and its three previews
+        in this step's schedule row are all 0 and the vehicle's speed is below the rollback
+        supervision's 1 cm/s (:data:`~ev_srm_env.kernels.control.ROLLBACK_SPEED`) in magnitude
+        (``torque_correction_standstill``)."""
+        row = self._schedule[self._row]
+        return (max(row[L.S_V_REF], row[L.S_PREVIEW:L.S_PREVIEW + 3].max()) <= 0.0
+                and abs(self.plant.v) < ROLLBACK_SPEED)
 
     @property
     def extra_fields(self) -> tuple[str, ...]:

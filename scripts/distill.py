@@ -8,7 +8,9 @@ Round 0 runs the oracle on ``--seeds`` training profiles around the base alone a
 student; each further round (DAgger) runs the oracle around the last student on
 ``--round-seeds`` new training profiles and fits a new student on all the data so far. Every
 student is scored on the validation split (``agents.callbacks.benchmark_score`` against the
-best classical controller per scenario, as the PPO runs are); the best is kept (``best/``).
+best classical controller per scenario, as the PPO runs are), both in its env and with no
+correction at standstill (``torque_correction_standstill=False``), the better of the two
+counting; the best student is kept (``best/``, its env arguments those of its better score).
 The test split is never read.
 """
 
@@ -64,7 +66,7 @@ def main(argv=None) -> int:
 
     from agents import imitation as im
     from agents.callbacks import benchmark_score, best_classical, split_metrics
-    from agents.evaluate import ENV_ID, SB3Policy, make_benchmark_env
+    from agents.evaluate import ENV_ID, SB3Policy
     from ev_srm_env.splits import VALIDATION
 
     torch.set_num_threads(1)
@@ -73,20 +75,15 @@ def main(argv=None) -> int:
             args.env_kwargs)
     except json.JSONDecodeError as err:
         ap.error(f"--env-kwargs: not JSON ({err})")
-    if not isinstance(env_kwargs, dict):
-        ap.error(f"--env-kwargs: a JSON object of env arguments, got {args.env_kwargs}")
     try:  # the env and the oracle's settings, before any work
-        make_benchmark_env(**im.TRAINING_PROFILES, **env_kwargs).close()
+        im.check_env_kwargs(env_kwargs)
     except (TypeError, ValueError) as err:
         ap.error(f"--env-kwargs: {' '.join(str(err).split())}")
-    if env_kwargs.get("torque_correction") is None:
-        ap.error("--env-kwargs: the oracle needs the torque interface with a base and a "
-                 "torque_correction (the default's)")
     run = args.out / f"{ENV_ID}__distill__{args.seed}"
     if run.exists():
         ap.error(f"{run} exists: remove it or choose another --seed or --out")
-    command = "python scripts/distill.py " + " ".join(shlex.quote(a) for a in (
-        argv if argv is not None else sys.argv[1:]))
+    command = " ".join(["python scripts/distill.py", *(shlex.quote(a) for a in (
+        argv if argv is not None else sys.argv[1:]))])
     start = time.perf_counter()
 
     def minutes() -> float:
@@ -115,10 +112,18 @@ def main(argv=None) -> int:
                                                epochs=args.epochs, seed=args.seed)
         folder = im.save_student(run / "rounds" / str(r), model, normalizer, env_kwargs,
                                  {"round": r, **fit})
-        result = benchmark_score(split_metrics(SB3Policy(folder), VALIDATION), reference)
+        variants: dict[str, dict] = {"in its env": {}}  # and with no correction at rest
+        if env_kwargs.get("torque_correction_standstill", True):
+            variants["no correction at standstill"] = {"torque_correction_standstill": False}
+        scored = {name: benchmark_score(split_metrics(SB3Policy(folder), VALIDATION, change),
+                                        reference) for name, change in variants.items()}
+        for name, s in scored.items():
+            print(f"  {name}: validation score {s['score']:.3f}", flush=True)
+        pick = min(scored, key=lambda name: scored[name]["score"])
+        result, still = scored[pick], variants[pick]
         env_steps += data["env_steps"]  # every step of the oracle's runs
         steps.append(env_steps)
-        result.update(timesteps=steps[-1], round=r, fit=fit)
+        result.update(timesteps=steps[-1], round=r, fit=fit, env_change=still)
         scores.append(result["score"])
         (run / "eval").mkdir(parents=True, exist_ok=True)
         with open(run / "eval" / "validation.jsonl", "a") as f:
@@ -131,8 +136,8 @@ def main(argv=None) -> int:
               f"{result['faults']} faults; {minutes():.1f} min)", flush=True)
         if result["score"] < best_score:
             best_score = result["score"]
-            im.save_student(run / "best", model, normalizer, env_kwargs, {"round": r, **fit})
-            (run / "best" / "model.zip").rename(run / "best" / "best_model.zip")
+            im.save_student(run / "best", model, normalizer, {**env_kwargs, **still},
+                            {"round": r, **fit}, model_name="best_model.zip")
         student = folder
     seconds = time.perf_counter() - start
     (run / "final").mkdir(parents=True, exist_ok=True)

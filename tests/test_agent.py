@@ -28,7 +28,8 @@ def test_the_shipped_agent_is_complete_and_says_how_it_was_trained():
 
 def test_the_shipped_agents_base_is_the_tuned_lut_2dof_sa():
     """Its env's base: ``lut_2dof_sa``'s tuned PI in the env's units, its shift detection and
-    its ripple compensation (the docs' description of the agent)."""
+    its ripple compensation, and no correction at standstill (the docs' description of the
+    agent)."""
     from agents.baselines import TUNED, ffp_gain, ffpi_gain
 
     kw = json.loads((FOLDER / "env_kwargs.json").read_text())
@@ -37,6 +38,7 @@ def test_the_shipped_agents_base_is_the_tuned_lut_2dof_sa():
     assert kw["torque_ki"] == ffpi_gain(tuned["omega_n"]) == 212.4
     assert kw["torque_feedforward"] and kw["torque_shift_adaptive"] and kw["torque_ripple"]
     assert kw["preview_s"][0] == TUNED["lut_2dof"]["horizon"]
+    assert kw["torque_correction"] == 0.5 and kw["torque_correction_standstill"] is False
 
 
 def test_plain_sb3_runs_the_shipped_agent_as_the_harness_does():

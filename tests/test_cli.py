@@ -215,3 +215,25 @@ def test_the_pareto_table_compares_the_agent_with_the_best_classical_setting_at_
     assert rows[1]["scenario"] == "hwfet" and rows[1]["classical"] is None
     with pytest.raises(ValueError, match="no point of 'agent'"):
         pareto_rows([p for p in points if p[0] != "agent"])
+
+
+def test_the_pareto_table_lists_the_agents_front_beside_the_shipped_agent(tmp_path):
+    """The agent's front (its correction range scaled) gets its own rows, each compared with
+    the classical setting at no more copper than that point's; a front point never counts as
+    classical, nor as the shipped agent."""
+    from agents.commands.compare import FRONT, pareto_rows, write_pareto_table
+
+    points = [("lut_2dof_sa", "zeta=6", "udds", 0.0010, 175.0, 0),
+              ("lut_2dof_sa", "zeta=1", "udds", 0.0020, 170.0, 0),
+              ("agent", "", "udds", 0.0004, 176.0, 0),
+              (FRONT, "torque_correction=0.1", "udds", 0.0009, 171.0, 0),
+              (FRONT, "torque_correction=0.3", "udds", 0.00001, 1.0, 0)]
+    assert pareto_rows(points)[0]["agent_rmse"] == 0.0004
+    low = pareto_rows(points, FRONT, "torque_correction=0.1")[0]
+    assert low["classical"] == "lut_2dof_sa zeta=1" and low["ratio"] == pytest.approx(0.45)
+    write_pareto_table(points, tmp_path / "pareto.md", "test")
+    rows = [line for line in (tmp_path / "pareto.md").read_text().splitlines()
+            if line.startswith("| udds")]
+    assert [r.split(" | ")[1] for r in rows] == ["shipped", "torque_correction=0.1",
+                                                  "torque_correction=0.3"]
+    assert rows[0].endswith("| 0.40 |") and rows[2].endswith("none spends as little | – | – | – |")

@@ -13,7 +13,9 @@ import pytest
 
 import ev_srm_env.splits as splits
 from agents import imitation as im
+from agents.callbacks import benchmark_score, best_classical, split_metrics
 from agents.evaluate import SB3Policy, evaluate, make_benchmark_env
+from ev_srm_env.reference import from_arrays
 from ev_srm_env.splits import Split
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,6 +54,26 @@ def test_the_oracle_starts_at_its_base_and_learns_a_correction_that_cuts_the_err
     assert out["obs"].shape == (800, 17) and out["actions"].shape == (800, 1)
     assert out["steps"] == 4 * 800
     assert np.all(np.abs(out["actions"]) <= 1.0) and np.any(out["actions"] != 0.0)
+
+
+def test_the_oracle_labels_standstill_with_a_zero_correction_where_the_env_ignores_it():
+    """In the agent's env (``torque_correction_standstill=False``) a step at standstill ignores
+    the action, so the oracle applies and labels 0 there, even around a student that asks for a
+    correction; the same oracle in an env without the gate labels the student's action."""
+    scenario = from_arrays(np.array([0.0, 0.5, 1.5, 2.0]), np.array([0.0, 0.0, 0.5, 0.5]))
+    out = {}
+    for gate in (False, True):
+        env = make_benchmark_env(scenario=scenario, **{
+            **im.ENV_KWARGS, "torque_correction_standstill": not gate})
+        try:
+            out[gate] = im.oracle_episode(env, seed=0, iterations=2, gain=0.3,
+                                          student=lambda obs: np.array([0.3]))
+        finally:
+            env.close()
+    gated, plain = out[True]["actions"][:, 0], out[False]["actions"][:, 0]
+    # at 5 ms with the 0.3 s preview, steps 0–40 are at standstill
+    assert np.all(gated[:41] == 0.0) and np.all(plain[:41] != 0.0)
+    assert np.all(gated[41:] != 0.0)
 
 
 def test_the_fit_recovers_a_known_correction_and_saves_an_sb3_model(tmp_path):
@@ -132,8 +154,10 @@ def test_the_oracle_refuses_an_env_without_a_correction_and_bad_settings():
 @pytest.mark.slow
 def test_the_script_distils_scores_on_validation_and_ships(tmp_path, monkeypatch):
     """Two rounds (the second around the first student, DAgger) on 4 s profiles, scored on a
-    small validation split; the run folder has the layout ship_agent.py takes, which leaves no
-    stale record of an earlier agent, and the shipped folder runs in the harness."""
+    small validation split in its env and with no correction at standstill, the better
+    counting; the run folder has the layout ship_agent.py takes (the best student's env
+    arguments those of its better score), which leaves no stale record of an earlier agent,
+    and the shipped folder runs in the harness."""
     monkeypatch.setattr(splits, "VALIDATION", Split("validation", ("ece15",), (0,), ()))
     distill = _script("distill")
     code = distill.main(["--seeds", "2", "--round-seeds", "1", "--rounds", "2",
@@ -144,6 +168,16 @@ def test_the_script_distils_scores_on_validation_and_ships(tmp_path, monkeypatch
     lines = (run / "eval" / "validation.jsonl").read_text().splitlines()
     assert [json.loads(s)["round"] for s in lines] == [0, 1]
     scores = [json.loads(s)["score"] for s in lines]
+    best = json.loads(lines[int(np.argmin(scores))])
+    assert best["env_change"] in ({}, {"torque_correction_standstill": False})
+    kwargs = json.loads((run / "best" / "env_kwargs.json").read_text())
+    assert kwargs == {**SHORT, **best["env_change"]}
+    # the score kept is the better of the two variants: the other scores no better
+    other = {"torque_correction_standstill": bool(best["env_change"])}
+    again = benchmark_score(split_metrics(str(run / "best" / "best_model.zip"),
+                                          splits.VALIDATION, other),
+                            best_classical(splits.VALIDATION, SHORT))
+    assert again["score"] >= best["score"] - 1e-12
     evals = np.load(run / "eval" / "evaluations.npz")
     assert list(evals["timesteps"]) == [2 * 2 * 800, 2 * 3 * 800]
     assert np.allclose(-evals["results"][:, 0], scores)
@@ -165,7 +199,7 @@ def test_the_script_refuses_bad_arguments(tmp_path, capsys):
     for argv, message in ((["--rounds", "0"], "--rounds"), (["--gain", "0"], "--gain"),
                           (["--seeds", "20000"], "training split"),
                           (["--env-kwargs", "{"], "not JSON"),
-                          (["--env-kwargs", "[1]"], "a JSON object"),
+                          (["--env-kwargs", "[1]"], "a dict of env arguments"),
                           (["--env-kwargs", '{"scenario": "ece15"}'], "--env-kwargs"),
                           (["--env-kwargs", '{"obs_version": 2}'], "torque_correction"),
                           (["--seed", "-1"], "--seed")):

@@ -478,3 +478,41 @@ def test_torque_correction_sets_the_corrections_range(params, tables):
                  torque_correction=1.0)
     with pytest.raises(ValueError, match="torque_correction"):
         EVSRMEnv(params=params, tables=tables, torque_correction=-1.0, **base)
+
+
+def test_the_correction_is_off_at_standstill_only_when_asked(params, tables):
+    # 0.5 s at rest, then a ramp: the steps are at standstill until the preview (0.3 s ahead)
+    # sees the ramp
+    scenario = from_arrays(np.array([0.0, 0.5, 1.5, 2.0]), np.array([0.0, 0.0, 0.5, 0.5]),
+                           name="rest_then_ramp")
+    base = {"action_mode": "torque", "braking": True, "torque_feedforward": True,
+            "torque_kp": 47.2, "theta_off_deg": 25.0, "torque_correction": 0.5,
+            "scenario": scenario, "obs_version": 1}
+    gated = EVSRMEnv(params=params, tables=tables, torque_correction_standstill=False, **base)
+    plain = EVSRMEnv(params=params, tables=tables, **base)
+    runs = {}
+    for name, env, a in (("gated", gated, 1.0), ("zero", plain, 0.0), ("plain", plain, 1.0)):
+        env.reset(seed=0)
+        rows, still = [], []
+        for _ in range(60):
+            still.append(env.standstill)
+            obs, _, _, _, info = env.step(np.array([a]))
+            rows.append((info["v"], info["t_cmd"], info["e_cu"], obs[-1]))
+        runs[name] = (np.array(rows), np.array(still))
+    rows, still = runs["gated"]
+    n = int(np.argmin(still))  # the first step that is not at standstill
+    # at 5 ms, step 41 (0.205 s) is the first whose 0.3 s preview lies past 0.5 s
+    assert n == 41 and not still[n:].any()
+    # at standstill the gated env drives as the zero action does, and observes a zero action
+    np.testing.assert_array_equal(rows[:n, :3], runs["zero"][0][:n, :3])
+    assert np.all(rows[:n, 3] == 0.0) and rows[n, 3] == 1.0
+    # the plain env applies the correction there (copper spent at rest), the gated one after
+    assert runs["plain"][0][:n, 2].sum() > 10 * rows[:n, 2].sum() + 1e-9
+    assert rows[n, 1] == pytest.approx(runs["plain"][0][n, 1], abs=0.6) and (
+        rows[n, 1] > runs["zero"][0][n, 1] + 0.4)
+    with pytest.raises(ValueError, match="torque_correction_standstill"):
+        EVSRMEnv(params=params, tables=tables, action_mode="torque", braking=True,
+                 torque_feedforward=True, torque_correction_standstill=False)
+    with pytest.raises(TypeError, match="torque_correction_standstill"):
+        EVSRMEnv(params=params, tables=tables, torque_correction_standstill="no",
+                 **{k: v for k, v in base.items() if k != "scenario"})

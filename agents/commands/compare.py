@@ -21,7 +21,8 @@ also ``pareto.png``, ``pareto.csv`` and ``pareto.md`` (the agent against the bes
 setting at no more copper, :func:`pareto_rows`): speed RMSE against copper loss per scenario for the
 classical controllers over their preview weight (``lut_preview``) and speed-loop bandwidth
 (``lut_2dof``, ``lut_ffp``, ``lut_2dof_rc``), ``lut_2dof_sa`` and ``lut_ffpi_sa`` over their
-PI's damping ζ (at their tuned ω_n), the paper's two controllers and the agents.
+PI's damping ζ (at their tuned ω_n), the paper's two controllers, the agents, and the first
+agent's front: the same network at 0.2–0.8 of its correction range (:data:`AGENT_SHARES`).
 """
 
 from __future__ import annotations
@@ -54,6 +55,12 @@ PARETO = {"lut_preview": ("preview", (0.0, 0.1, 0.2, 0.3, 0.4)),
           "lut_2dof_sa": ("zeta", (1.0, 2.4, 4.0, 6.0, 8.0)),
           "lut_ffpi_sa": ("zeta", (1.0, 2.4, 4.0, 6.0))}
 """The settings the Pareto figure sweeps (the others at their tuned values)."""
+FRONT = "agent front"
+"""The label of the agent's points at the shares of :data:`AGENT_SHARES`."""
+AGENT_SHARES = (0.2, 0.4, 0.6, 0.8)
+"""The shares of its correction range (``torque_correction``) that the Pareto figure also runs
+the agent at: its own front (a correction range of s·0.5 N·m is the shipped network's
+correction times s), beside its point at the full range."""
 
 
 def goal_rows(results: dict, agent: str) -> list[dict]:
@@ -99,10 +106,12 @@ def write_goal_table(rows: list[dict], md: Path, csv_path: Path, split: str,
     return text
 
 
-def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False) -> None:
+def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False,
+           agent_front: dict[str, dict] | None = None) -> None:
     """The Pareto figure: speed RMSE against copper loss per scenario of ``split``: the swept
-    controllers of :data:`PARETO`, and ``fixed_points`` (``{label: evaluate_split result}``: the
-    controllers without a swept setting, and the agents)."""
+    controllers of :data:`PARETO`, ``fixed_points`` (``{label: evaluate_split result}``: the
+    controllers without a swept setting, and the agents) and ``agent_front`` (``{setting:
+    evaluate_split result}``: the agent at other settings, :data:`AGENT_SHARES`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,6 +129,9 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
                        for s, (m, _) in res.items()]
     for label, res in fixed_points.items():
         points += [(label, "", s, m["rmse"], m["e_cu"], m["faults"]) for s, (m, _) in res.items()]
+    for setting, res in (agent_front or {}).items():
+        points += [(FRONT, setting, s, m["rmse"], m["e_cu"], m["faults"])
+                   for s, (m, _) in res.items()]
     bar.close()
     with open(out / "pareto.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -136,9 +148,13 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
             pts = [p for p in points if p[0] == name and p[2] == scenario]
             ax.plot([p[4] for p in pts], [p[3] for p in pts], style, ms=4, lw=1,
                     label=f"{name} ({PARETO[name][0]})")
+        pts = [p for p in points if p[0] == FRONT and p[2] == scenario]
+        if pts:
+            ax.plot([p[4] for p in pts], [p[3] for p in pts], "r.--", ms=6, lw=1,
+                    label=f"{FRONT} (correction range)")
         marks = {"fixed": ("bv", 7), "lut": ("k^", 7)}
         for p in points:
-            if p[2] == scenario and p[0] not in PARETO:
+            if p[2] == scenario and p[0] not in PARETO and p[0] != FRONT:
                 style, size = marks.get(p[0], ("r*", 10))
                 ax.plot(p[4], p[3], style, ms=size, label=p[0])
         ax.set(title=scenario, xlabel="copper loss (J)", ylabel="speed RMSE (m/s)")
@@ -153,22 +169,23 @@ def pareto(split, fixed_points: dict[str, dict], out: Path, quiet: bool = False)
     plt.close(fig)
 
 
-def pareto_rows(points, agent: str = "agent") -> list[dict]:
+def pareto_rows(points, agent: str = "agent", setting: str = "") -> list[dict]:
     """Per scenario of ``points`` (the rows of ``pareto.csv``: controller, setting, scenario,
-    rmse in m/s, e_cu in J, faults): ``agent``'s point and the classical setting of least RMSE
-    among those that spend no more copper than it and fault no more often (None if none
-    does): the comparison at equal copper that the Pareto figure shows."""
+    rmse in m/s, e_cu in J, faults): the point of ``agent`` at ``setting`` and the classical
+    setting of least RMSE among those that spend no more copper than it and fault no more often
+    (None if none does): the comparison at equal copper that the Pareto figure shows."""
     classical = set(CLASSICAL)
     rows = []
     for scenario in dict.fromkeys(p[2] for p in points):
-        mine = [p for p in points if p[0] == agent and p[2] == scenario]
+        mine = [p for p in points if p[0] == agent and p[1] == setting and p[2] == scenario]
         if not mine:
-            raise ValueError(f"no point of {agent!r} for {scenario!r}")
+            raise ValueError(f"no point of {agent!r} {setting!r} for {scenario!r}")
         a = mine[0]
         within = [p for p in points if p[0] in classical and p[2] == scenario
                   and p[4] <= a[4] and p[5] <= a[5]]
         best = min(within, key=lambda p: p[3]) if within else None
-        rows.append({"scenario": scenario, "agent_rmse": a[3], "agent_e_cu": a[4],
+        rows.append({"scenario": scenario, "setting": setting, "agent_rmse": a[3],
+                     "agent_e_cu": a[4],
                      "classical": None if best is None else f"{best[0]} {best[1]}".strip(),
                      "classical_rmse": None if best is None else best[3],
                      "classical_e_cu": None if best is None else best[4],
@@ -177,22 +194,28 @@ def pareto_rows(points, agent: str = "agent") -> list[dict]:
 
 
 def write_pareto_table(points, md: Path, split: str, agent: str = "agent") -> None:
-    """``pareto.md``: :func:`pareto_rows` as a table."""
+    """``pareto.md``: :func:`pareto_rows` as a table, of ``agent`` and of each setting of its
+    front (:data:`FRONT`'s points, if any)."""
     lines = [f"Split `{split}`: the agent against the best classical setting of the Pareto "
              f"sweep that spends no more copper and faults no more often "
              f"(`python scripts/compare_agent.py --pareto`). The setting is picked on this "
              f"split, so the comparison can only favour the classical side: a report, not a "
-             f"choice.", "",
-             "| scenario | agent RMSE (m/s) | agent copper (J) | best classical at ≤ that copper "
-             "| its RMSE (m/s) | its copper (J) | RMSE ratio |", "|---|---|---|---|---|---|---|"]
-    for r in pareto_rows(points, agent):
-        if r["classical"] is None:
-            lines.append(f"| {r['scenario']} | {r['agent_rmse']:.5f} | {r['agent_e_cu']:.1f} | "
-                         f"none spends as little | – | – | – |")
-        else:
-            lines.append(f"| {r['scenario']} | {r['agent_rmse']:.5f} | {r['agent_e_cu']:.1f} | "
-                         f"{r['classical']} | {r['classical_rmse']:.5f} | "
-                         f"{r['classical_e_cu']:.1f} | {r['ratio']:.2f} |")
+             f"choice. The agent's front (its correction range scaled, `{FRONT}`) is a report "
+             f"too: the shipped range was not chosen here.", "",
+             "| scenario | agent | agent RMSE (m/s) | agent copper (J) | best classical at ≤ that "
+             "copper | its RMSE (m/s) | its copper (J) | RMSE ratio |",
+             "|---|---|---|---|---|---|---|---|"]
+    runs = [(agent, "")] + [(FRONT, setting) for setting in dict.fromkeys(
+        p[1] for p in points if p[0] == FRONT)]
+    for name, setting in runs:
+        for r in pareto_rows(points, name, setting):
+            head = f"| {r['scenario']} | {setting or 'shipped'} | {r['agent_rmse']:.5f} | " \
+                   f"{r['agent_e_cu']:.1f} | "
+            if r["classical"] is None:
+                lines.append(head + "none spends as little | – | – | – |")
+            else:
+                lines.append(head + f"{r['classical']} | {r['classical_rmse']:.5f} | "
+                             f"{r['classical_e_cu']:.1f} | {r['ratio']:.2f} |")
     md.write_text("\n".join(lines) + "\n")
 
 
@@ -249,7 +272,11 @@ def main(argv=None) -> int:
         specs[label], labels[label] = str(path), path  # each job loads its own copy
     jobs = [(spec, scenario, seeds, kwargs) for spec in specs.values()
             for scenario, seeds, kwargs in split.jobs()]
-    bar = progress(len(specs) * split_episodes(split), f"{split.name} split", args.quiet)
+    front = _front_settings(agents[0][1]) if args.pareto else {}
+    jobs += [(str(labels["agent"]), scenario, seeds, {**kwargs, **change})
+             for change in front.values() for scenario, seeds, kwargs in split.jobs()]
+    bar = progress((len(specs) + len(front)) * split_episodes(split), f"{split.name} split",
+                   args.quiet)
     with executor(args.executor) as mapper:
         def mapped(fn, items):
             """The executor's map, with the bar told of each job's episodes."""
@@ -264,6 +291,8 @@ def main(argv=None) -> int:
     bar.close()
     results = {label: {scenario: next(done) for scenario, _, _ in split.jobs()}
                for label in specs}
+    front_results = {setting: {scenario: next(done) for scenario, _, _ in split.jobs()}
+                     for setting in front}
     rows = [(LABELS.get(name, name), scenario, res[scenario][0])
             for name, res in results.items() for scenario in res]
     write_table(rows, args.out / "agent_metrics.md", args.out / "agent_metrics.csv")
@@ -277,10 +306,21 @@ def main(argv=None) -> int:
     _traces(results, split, args.out)
     if args.pareto:
         pareto(split, {name: results[name] for name in ("fixed", "lut", *labels)},
-               args.out, args.quiet)
+               args.out, args.quiet, front_results)
     met = sum(r["goal"] == "meets" for r in goal)
     print(f"goal met on {met} of {len(goal)} scenarios; in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _front_settings(policy) -> dict[str, dict]:
+    """The agent's front (:data:`AGENT_SHARES` of its ``torque_correction``):
+    ``{setting: env arguments}``; none for an agent without a correction range."""
+    full = policy.env_kwargs.get("torque_correction")
+    if full is None:
+        print("the agent has no correction range (torque_correction): no front", flush=True)
+        return {}
+    return {f"torque_correction={share * full:g}": {"torque_correction": share * full}
+            for share in AGENT_SHARES}
 
 
 def _traces(results: dict, split, out: Path) -> None:
