@@ -14,7 +14,7 @@ from gymnasium import spaces
 from . import _validate as V
 from ._validate import MAX_DURATION_S, ArgumentTypeError
 from .kernels import layout as L
-from .kernels.control import ROLLBACK_SPEED, control_step, observe, serve_torque_action, to_physical
+from .kernels.control import at_standstill, control_step, observe, serve_torque_action, to_physical
 from .magnetics import MagneticTables
 from .params import DEFAULT_PRESET, PRESETS, PlantParams, get_preset
 from .plant import Plant
@@ -148,8 +148,9 @@ class EVSRMEnv(gym.Env):
     With ``torque_correction_standstill=False`` (it needs ``torque_correction``) a step at
     standstill (:attr:`standstill`: the reference and its three previews are 0 and
     |v| < 1 cm/s) ignores the action: the base alone drives, and the observation's previous
-    action is 0. A correction has nothing to track there, and its current would be copper loss
-    only (the distilled agent's env, :mod:`agents.imitation`).
+    action is 0 (in the compiled control step, so the batched envs do the same). A correction
+    has nothing to track there, and its current would be copper loss only (the distilled
+    agent's env, :mod:`agents.imitation`).
 
     Braking (``braking=True``): a negative i_ref brakes regeneratively. Its magnitude is
     regulated in the window mirrored about the aligned position into the falling-inductance half
@@ -516,6 +517,7 @@ class EVSRMEnv(gym.Env):
         k[L.K_OBS_LIMIT] = OBS_LIMIT
         k[L.K_TORQUE] = 1.0 if self.action_mode == "torque" else 0.0
         k[L.K_T_CMD_MAX] = self.t_cmd_max
+        k[L.K_STANDSTILL_OFF] = 0.0 if self.torque_correction_standstill else 1.0
         k[L.K_BRAKE_ON] = BRAKE_ON_DEG
         k[L.K_N_EXTRA] = len(self.extra_fields)
         k[L.K_STROKE] = self.plant.params.motor.stroke
@@ -588,6 +590,8 @@ class EVSRMEnv(gym.Env):
         this step on a copy, so a conversion changes nothing)."""
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
+        if not self.torque_correction_standstill and self.standstill:
+            a[:] = 0.0  # as the control step: no correction at standstill
         if self.action_mode == "torque":  # the control step's own serve, at the present step
             # on a copy of the episode variables: a conversion does not advance the estimate
             serve_torque_action(self._k, self._servo, self._axes, float(a[0]), self.plant.state,
@@ -681,8 +685,6 @@ class EVSRMEnv(gym.Env):
             raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
                                "before step()")
         a = self._check_action(action)
-        if not self.torque_correction_standstill and self.standstill:
-            a = np.zeros_like(a)  # the base alone drives (the class docstring)
         applied = self._schedule[self._steps]  # the disturbances in force during this step
         plant = self.plant
         trace = (np.zeros((-(-self.n_sub // 10), L.trace_width(plant.phases))) if self.render_mode
@@ -717,11 +719,9 @@ class EVSRMEnv(gym.Env):
     def standstill(self) -> bool:
         """Whether the coming step is at standstill: the reference (m/s) and its three previews
         in this step's schedule row are all 0 and the vehicle's speed is below the rollback
-        supervision's 1 cm/s (:data:`~ev_srm_env.kernels.control.ROLLBACK_SPEED`) in magnitude
-        (``torque_correction_standstill``)."""
-        row = self._schedule[self._row]
-        return (max(row[L.S_V_REF], row[L.S_PREVIEW:L.S_PREVIEW + 3].max()) <= 0.0
-                and abs(self.plant.v) < ROLLBACK_SPEED)
+        supervision's 1 cm/s in magnitude (:func:`~ev_srm_env.kernels.control.at_standstill`,
+        which the control step applies with ``torque_correction_standstill=False``)."""
+        return bool(at_standstill(self.plant.state, self._schedule, self._row))
 
     @property
     def extra_fields(self) -> tuple[str, ...]:

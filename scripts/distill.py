@@ -75,6 +75,8 @@ def main(argv=None) -> int:
             args.env_kwargs)
     except json.JSONDecodeError as err:
         ap.error(f"--env-kwargs: not JSON ({err})")
+    if not isinstance(env_kwargs, dict):
+        ap.error(f"--env-kwargs: a JSON object of env arguments, got {args.env_kwargs}")
     try:  # the env and the oracle's settings, before any work
         im.check_env_kwargs(env_kwargs)
     except (TypeError, ValueError) as err:
@@ -121,6 +123,7 @@ def main(argv=None) -> int:
             print(f"  {name}: validation score {s['score']:.3f}", flush=True)
         pick = min(scored, key=lambda name: scored[name]["score"])
         result, still = scored[pick], variants[pick]
+        result["variants"] = {name: v["score"] for name, v in scored.items()}
         env_steps += data["env_steps"]  # every step of the oracle's runs
         steps.append(env_steps)
         result.update(timesteps=steps[-1], round=r, fit=fit, env_change=still)

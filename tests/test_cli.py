@@ -237,3 +237,16 @@ def test_the_pareto_table_lists_the_agents_front_beside_the_shipped_agent(tmp_pa
     assert [r.split(" | ")[1] for r in rows] == ["shipped", "torque_correction=0.1",
                                                   "torque_correction=0.3"]
     assert rows[0].endswith("| 0.40 |") and rows[2].endswith("none spends as little | – | – | – |")
+
+
+def test_the_agents_front_scales_its_correction_range_and_needs_one():
+    """compare.py's front: the agent at each share of :data:`AGENT_SHARES` of its own
+    ``torque_correction``, labelled by the range; none for an agent without a range."""
+    from types import SimpleNamespace
+
+    from agents.commands.compare import AGENT_SHARES, _front_settings
+
+    front = _front_settings(SimpleNamespace(env_kwargs={"torque_correction": 0.5}))
+    assert [v["torque_correction"] for v in front.values()] == [s * 0.5 for s in AGENT_SHARES]
+    assert list(front)[0] == f"torque_correction={AGENT_SHARES[0] * 0.5:g}"
+    assert _front_settings(SimpleNamespace(env_kwargs={"action_mode": "torque"})) == {}

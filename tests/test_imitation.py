@@ -173,7 +173,12 @@ def test_the_script_distils_scores_on_validation_and_ships(tmp_path, monkeypatch
     kwargs = json.loads((run / "best" / "env_kwargs.json").read_text())
     assert kwargs == {**SHORT, **best["env_change"]}
     # the score kept is the better of the two variants: the other scores no better
-    other = {"torque_correction_standstill": bool(best["env_change"])}
+    if best["env_change"]:  # kept without the correction at rest: the other is with it
+        other = {"torque_correction_standstill": True}
+    else:
+        other = {"torque_correction_standstill": False}
+    assert sorted(best["variants"]) == ["in its env", "no correction at standstill"]
+    assert best["score"] == min(best["variants"].values())
     again = benchmark_score(split_metrics(str(run / "best" / "best_model.zip"),
                                           splits.VALIDATION, other),
                             best_classical(splits.VALIDATION, SHORT))
@@ -199,7 +204,7 @@ def test_the_script_refuses_bad_arguments(tmp_path, capsys):
     for argv, message in ((["--rounds", "0"], "--rounds"), (["--gain", "0"], "--gain"),
                           (["--seeds", "20000"], "training split"),
                           (["--env-kwargs", "{"], "not JSON"),
-                          (["--env-kwargs", "[1]"], "a dict of env arguments"),
+                          (["--env-kwargs", "[1]"], "a JSON object"),
                           (["--env-kwargs", '{"scenario": "ece15"}'], "--env-kwargs"),
                           (["--env-kwargs", '{"obs_version": 2}'], "torque_correction"),
                           (["--seed", "-1"], "--seed")):

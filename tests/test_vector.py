@@ -7,10 +7,13 @@ import pytest
 import ev_srm_env  # noqa: F401
 from agents.vec_env import EVSRMVecEnv
 from ev_srm_env.params import DEFAULT_PRESET, PlantParams, SimParams
+from ev_srm_env.reference import from_arrays
 from ev_srm_env.vector import EVSRMBatch, EVSRMVectorEnv
 
 KWARGS = dict(episode_s=1.0, randomize=("grade", "load", "mass", "wind"))
 STEPS = 420  # two autoresets at 200 steps each
+REST = from_arrays(np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.0, 0.3]), name="rest_then_ramp")
+"""1 s that starts at rest: its first 41 steps are at standstill (the 0.3 s preview)."""
 
 
 def _actions(n, steps, n_act=2):
@@ -33,9 +36,13 @@ def _actions(n, steps, n_act=2):
                                          episode_s=3.0, randomize=KWARGS["randomize"]
                                          + ("shift",)),
                                     dict(KWARGS, params=PlantParams(sim=SimParams(
-                                        integrator=1.0)))],
+                                        integrator=1.0))),
+                                    dict(scenario=REST, braking=True, action_mode="torque",
+                                         torque_feedforward=True, torque_kp=113.3,
+                                         torque_correction=0.5,
+                                         torque_correction_standstill=False)],
                          ids=["angles", "on_off_current", "torque", "torque-v2",
-                              "shift-adaptive-ripple", "event-driven"])
+                              "shift-adaptive-ripple", "event-driven", "standstill-off"])
 def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
     n = 3
     batched = gym.make_vec("EVSRM-v0", num_envs=n, vectorization_mode="vector_entry_point",
@@ -51,7 +58,8 @@ def test_gymnasium_vector_env_equals_sync_vector_env_of_single_envs(kwargs):
         for x, y in zip(r1[:4], r2[:4], strict=True):
             np.testing.assert_array_equal(x, y)
         stepped = ~resetting  # the sync env's info of an autoreset step is its reset's
-        np.testing.assert_array_equal(r1[4]["e_dc"][stepped], r2[4]["e_dc"][stepped])
+        if stepped.any():  # (a step where every sub-env resets has only the resets' infos)
+            np.testing.assert_array_equal(r1[4]["e_dc"][stepped], r2[4]["e_dc"][stepped])
         resetting = r1[2] | r1[3]
         ends = ends + resetting
     assert np.all(ends >= 2)  # every sub-env ended (truncated or a fault) and autoreset

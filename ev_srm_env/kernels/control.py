@@ -75,6 +75,7 @@ from .layout import (
     K_SA_ALPHA,
     K_SA_KAPPA,
     K_SA_T_MIN,
+    K_STANDSTILL_OFF,
     K_STROKE,
     K_T_CMD_MAX,
     K_T_SCALE,
@@ -435,6 +436,18 @@ def to_physical(k, a, phys):
 
 
 @njit(cache=True)
+def at_standstill(x, sched, step):
+    """Whether the vehicle of state ``x`` is at standstill in schedule row ``step``: the
+    reference and its three previews (m/s) are 0 and the speed x[X_V] is below
+    :data:`ROLLBACK_SPEED` in magnitude. With ``k[K_STANDSTILL_OFF]`` the control step ignores
+    the action there (a correction has nothing to track at rest)."""
+    ref = sched[step, S_V_REF]
+    for j in range(3):
+        ref = max(ref, sched[step, S_PREVIEW + j])
+    return ref <= 0.0 and abs(x[X_V]) < ROLLBACK_SPEED
+
+
+@njit(cache=True)
 def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_every, sched, ep,
                  prev, k, servo, axes, action, phys, obs):
     """One control period of one vehicle.
@@ -455,14 +468,15 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     n_act = int(k[K_N_ACT])
     change = 0.0
     size = 0.0
+    step = int(ep[E_STEP])  # the schedule in force during this step: its start time
+    off = k[K_STANDSTILL_OFF] > 0.0 and at_standstill(x, sched, step)
     for j in range(n_act):
-        a = min(max(action[j], -1.0), 1.0)
+        a = 0.0 if off else min(max(action[j], -1.0), 1.0)
         change += (a - prev[j]) ** 2
         size += a * a
         prev[j] = a
     change = change / 4.0
     size = size / n_act
-    step = int(ep[E_STEP])  # the schedule in force during this step: its start time
     if k[K_TORQUE] > 0.0:
         serve_torque_action(k, servo, axes, prev[0], x, y, sched, step, ep, phys)
     else:

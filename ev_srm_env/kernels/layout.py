@@ -170,7 +170,9 @@ RIPPLE_HARMONICS = 4  # stroke harmonics H of the ripple model
 N_RIPPLE_COEF = 2 + 6 * RIPPLE_HARMONICS
 RIPPLE_OMEGA_S = 60.0  # rad/s: the speed that scales the model's T*·ω term (the motor at 0.6 m/s)
 RIPPLE_T_MIN = 0.02  # N·m: commands below this are neither fitted nor compensated
-N_CONTROL = K_RIPPLE_COEF + N_RIPPLE_COEF
+K_STANDSTILL_OFF = K_RIPPLE_COEF + N_RIPPLE_COEF  # 1: the action is 0 at standstill
+# (the reference and its previews 0 and |v| < ROLLBACK_SPEED: kernels.control.at_standstill)
+N_CONTROL = K_STANDSTILL_OFF + 1
 
 # Episode variables of one vehicle
 E_STEP = 0        # control steps taken
