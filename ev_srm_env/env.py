@@ -700,13 +700,7 @@ class EVSRMEnv(gym.Env):
         self._stepped = True
         fault = FAULTS[fault]
         info = self._info(fault, applied)
-        y = self._y
-        theta_on, theta_off, i_ref, t_cmd = self._phys.tolist()
-        f_load, offset, grade = applied[L.S_F_LOAD:L.S_GRADE + 1].tolist()
-        self._history.append((self._time, info["v"], info["v_ref"], theta_on, theta_off, i_ref,
-                              y[L.Y_T_MEAN], info["t_e_ripple"], y[L.Y_I_RMS], y[L.Y_I_PEAK],
-                              y[L.Y_E_DC], y[L.Y_E_CU], info["distance"], f_load, offset / DEG,
-                              grade, t_cmd))
+        self._history.append(self._history_row(info))
         if self.render_mode:
             self._trace = trace[:rows]
             if self.render_mode == "human":
@@ -767,6 +761,11 @@ class EVSRMEnv(gym.Env):
                         e_cu=y[L.Y_E_CU], e_device=y[L.Y_E_DEVICE], e_iron=y[L.Y_E_IRON],
                         distance_step=y[L.Y_DIST])
         return info
+
+    def _history_row(self, info: dict[str, Any]) -> tuple:
+        """The step's row of the episode history (:meth:`export_csv`'s columns) from its
+        ``info``."""
+        return tuple(info[f] for f in HISTORY_FIELDS)
 
     # --- rendering ---------------------------------------------------------------------------
     def render(self):

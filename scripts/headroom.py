@@ -6,13 +6,17 @@ splits.
     python scripts/headroom.py                       # results/headroom.md
     python scripts/headroom.py --iterations 8 --scenarios ece15
     python scripts/headroom.py --bound               # results/bound.md (about 6 minutes)
+    python scripts/headroom.py --serve               # results/serve.md (about 15 minutes)
 
 For each scenario: the tuned 2-DOF controller's speed RMSE and copper loss (seed 0), the best of
 ``--iterations`` learning runs (its RMSE and copper as ratios of the controller's), and the
 sequence learned for seed 0 replayed on seeds 1 and 2 (other initial rotor angles) beside the
 controller alone there. The oracle runs on validation scenarios only. The bound chooses
 nothing: it reads the test split's best classical controller and the agent from
-``results/benchmark.csv`` (``python scripts/compare_agent.py``) to put them beside it.
+``results/benchmark.csv`` (``python scripts/compare_agent.py``) to put them beside it. With
+``--serve`` the best classical controller ``lut_2dof_sa``, the shipped agent and the
+iterative-learning oracle around ``lut_2dof_sa`` run on the validation cycles (seed 0) with
+each period re-served at the angles of least copper (:mod:`agents.period_serve`).
 """
 
 from __future__ import annotations
@@ -32,13 +36,21 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenarios", nargs="+", default=list(VALIDATION.scenarios),
                     help="validation scenarios (default: all three)")
-    ap.add_argument("--iterations", type=int, default=15, help="learning runs per scenario")
+    ap.add_argument("--iterations", type=int, default=None,
+                    help="learning runs per scenario (default 15; with --serve 4)")
     ap.add_argument("--gain", type=float, default=0.3, help="learning gain g in (0, 1]")
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    ap.add_argument("--bound", action="store_true",
-                    help="the envelope bound on the validation and test splits instead")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--bound", action="store_true",
+                      help="the envelope bound on the validation and test splits instead")
+    mode.add_argument("--serve", action="store_true",
+                      help="the per-period angle serve on the validation cycles instead")
     ap.add_argument("--margin", type=float, default=0.25,
                     help="with --bound: the second column's envelope widened by this share")
+    ap.add_argument("--tolerances", type=float, nargs="+", default=[0.002, 0.01],
+                    help="with --serve: the tail tolerances (N·m) the controllers run; the "
+                         "oracle runs the last")
+    ap.add_argument("--processes", type=int, default=2, help="with --serve: worker processes")
     args = ap.parse_args(argv)
     if args.bound:
         if not (math.isfinite(args.margin) and args.margin >= 0):
@@ -48,8 +60,18 @@ def main(argv=None) -> int:
     if unknown:
         ap.error(f"--scenarios takes validation scenarios {list(VALIDATION.scenarios)}, got "
                  f"{unknown}")
+    if args.iterations is None:
+        args.iterations = 4 if args.serve else 15
     if args.iterations < 1 or not 0.0 < args.gain <= 1.0:
         ap.error("--iterations must be ≥ 1 and --gain in (0, 1]")
+    if args.serve:
+        bad = [t for t in args.tolerances if not (math.isfinite(t) and t >= 0)]
+        if bad:
+            ap.error(f"--tolerances must be ≥ 0 N·m, got {bad}")
+        if args.processes < 1:
+            ap.error(f"--processes must be ≥ 1, got {args.processes}")
+        return write_serve(args.out, args.scenarios, args.tolerances, args.iterations,
+                           args.gain, args.processes)
     from agents.evaluate import make_env
     from agents.headroom import learn_sequence, replay
     from ev_srm_env.kernels.layout import X_THETA
@@ -166,6 +188,124 @@ def write_bound(out: Path, margin: float) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "bound.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out / 'bound.md'}")
+    return 0
+
+
+def _serve_job(job: tuple) -> tuple:
+    """One row group of ``results/serve.md``: ``(what, scenario, tolerance, iterations, gain)``
+    → ``(what, scenario, tolerance, runs)``, each run a dict of ``rmse`` (m/s), ``e_cu`` (J),
+    ``fault`` and, with a tolerance, ``reserved`` (share of the steps) and ``saved`` (J by
+    window); a tolerance of None runs the table's serve. ``what`` is a controller (one
+    episode, seed 0) or ``"oracle"`` (the iterative-learning runs around ``lut_2dof_sa``)."""
+    what, scenario, tolerance, iterations, gain = job
+    import torch
+
+    from agents.evaluate import (
+        episode_metrics,
+        make_benchmark_env,
+        make_env,
+        make_policy,
+        run_episode,
+    )
+    from agents.imitation import ENV_KWARGS, oracle_episode
+    from agents.period_serve import PeriodServe
+
+    torch.set_num_threads(1)
+    if what == "oracle":
+        env = make_benchmark_env(scenario=scenario, **ENV_KWARGS,
+                                 torque_correction_standstill=False)
+    elif what == "agent":
+        policy = make_policy("agent", None)
+        env = make_benchmark_env(scenario=scenario, **policy.env_kwargs)
+    else:
+        env = make_env(what, scenario)
+        policy = make_policy(what, env)
+    served = None if tolerance is None else PeriodServe(env, tail_tolerance=tolerance)
+    if served is not None:
+        env = served
+    try:
+        if what == "oracle":
+            out = oracle_episode(env, 0, iterations, gain)
+            runs = [{"rmse": r, "e_cu": e, "fault": f}
+                    for r, e, f in zip(out["rmse"], out["e_cu"], out["faults"], strict=True)]
+        else:
+            m = episode_metrics(run_episode(env, policy, seed=0))
+            runs = [{"rmse": m["rmse"], "e_cu": m["e_cu"], "fault": m["fault"]}]
+        if served is not None:
+            for run, log in zip(runs, served.episodes, strict=True):
+                run.update(reserved=log["reserved"] / log["steps"], saved=log["saved"])
+    finally:
+        env.close()
+    return what, scenario, tolerance, runs
+
+
+def write_serve(out: Path, scenarios, tolerances, iterations: int, gain: float,
+                processes: int) -> int:
+    """``results/serve.md``: ``lut_2dof_sa``, the agent and the oracle with the table's serve
+    and the per-period serve at each tail tolerance, as ratios of ``lut_2dof_sa``'s with the
+    table's serve and with the same serve."""
+    from agents.imitation import _imap, select_run
+
+    start = time.perf_counter()
+    serves = [None, *tolerances]
+    jobs = [(what, sc, tol, iterations, gain) for what in ("oracle", "lut_2dof_sa", "agent")
+            for sc in scenarios for tol in ([None, tolerances[-1]] if what == "oracle"
+                                            else serves)]
+    results = {}
+    for what, sc, tol, runs in _imap(_serve_job, jobs, processes):
+        results[what, sc, tol] = runs
+        print(f"{what} {sc} {'table' if tol is None else f'tolerance {tol:g} N·m'}: "
+              + "; ".join(f"{r['rmse'] * 1e3:.3f} mm/s {r['e_cu']:.3f} J"
+                          f"{' ' + r['fault'] if r['fault'] else ''}" for r in runs), flush=True)
+    seconds = time.perf_counter() - start
+    tols = " ".join(f"{t:g}" for t in tolerances)
+    lines = [
+        "# Per-period angles: does the table's serve hold copper back?",
+        "",
+        f"`python scripts/headroom.py --serve --tolerances {tols} --iterations {iterations} "
+        f"--gain {gain:g}` ({seconds:.0f} s), `agents.period_serve`: each period re-served at "
+        "the θ_on (1° grid, θ_off kept) and i_ref of least copper that deliver the table "
+        "serve's mean torque from the same plant state (within 0.1 % + 0.1 mN·m), the next "
+        "period's demagnetising torque within the tolerance of the table serve's. Validation "
+        "cycles, seed 0. Ratios to `lut_2dof_sa` with the table's serve, and with the same "
+        "serve (the like-for-like comparison: the serve is open to any controller). The oracle "
+        "is the distillation's iterative learning around `lut_2dof_sa` "
+        f"(`agents.imitation.oracle_episode`, {iterations} runs, the first with no correction):"
+        " its run that `select_run` picks within `lut_2dof_sa`'s copper with the same serve "
+        "(else its least-copper run), and its run of least RMSE. Re-served: the share of "
+        "periods whose serve changed; saved: the copper those serves saved, each over its "
+        "period and the next, in the motoring / braking window.",
+        "",
+        "| scenario | controller | serve | RMSE (mm/s) | copper (J) | RMSE ratio | "
+        "copper ratio | same serve: RMSE ratio | copper ratio | re-served | saved (J) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for sc in scenarios:
+        ref = results["lut_2dof_sa", sc, None][0]
+        for what in ("lut_2dof_sa", "agent", "oracle"):
+            for tol in serves:
+                if (what, sc, tol) not in results:
+                    continue
+                runs = results[what, sc, tol]
+                same = results["lut_2dof_sa", sc, tol][0]
+                serve = "table" if tol is None else f"per period, tail ±{tol:g} N·m"
+                picks = [("", runs[0])]
+                if what == "oracle":
+                    picks = [("within copper", runs[select_run(runs, same["e_cu"])]),
+                             ("least RMSE", min(runs, key=lambda r: r["rmse"]))]
+                for label, run in picks:
+                    name = f"{what} ({label})" if label else what
+                    served = (f"{run['reserved']:.0%} | {run['saved']['motoring']:.3f} / "
+                              f"{run['saved']['braking']:.3f}" if "reserved" in run else "– | –")
+                    lines.append(
+                        f"| {sc} | {name} | {serve} | {run['rmse'] * 1e3:.3f} | "
+                        f"{run['e_cu']:.2f} | {run['rmse'] / ref['rmse']:.3f} | "
+                        f"{run['e_cu'] / ref['e_cu']:.4f} | {run['rmse'] / same['rmse']:.3f} | "
+                        f"{run['e_cu'] / same['e_cu']:.4f} | {served}"
+                        f"{' (fault ' + run['fault'] + ')' if run['fault'] else ''} |")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "serve.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"wrote {out / 'serve.md'}")
     return 0
 
 

@@ -43,7 +43,10 @@ def test_the_shipped_map_is_what_the_fit_gives_and_names_its_plant():
     """``python scripts/fit_ripple.py`` reproduces the shipped file (the fit is deterministic),
     and the map explains most of the period-mean torque's deviation on the held-out seed."""
     shipped, fresh = load_ripple_map(), fit_ripple_map()
-    np.testing.assert_allclose(fresh.coef, shipped.coef, rtol=1e-9, atol=1e-12)
+    # the least squares runs on OpenBLAS, whose kernels differ by CPU (DYNAMIC_ARCH): the
+    # same data fit on another machine differs in the eighth digit (2e-8 seen), nowhere near
+    # a coefficient's meaning (N·m per regressor, ~1e-3 and up)
+    np.testing.assert_allclose(fresh.coef, shipped.coef, rtol=1e-6, atol=1e-12)
     assert fresh.r2 == pytest.approx(shipped.r2, abs=1e-9) and shipped.r2 > 0.8
     env = make_env("lut_2dof_rc", "ece15")
     assert shipped.check(env) is shipped

@@ -448,6 +448,30 @@ def at_standstill(x, sched, step):
 
 
 @njit(cache=True)
+def tracking_reward(k, v_ref, v, y):
+    """The step reward's terms of the period's outcome: −|v_ref − v|/v_scale (speeds m/s at the
+    step's end), the optional squared and logarithmic error terms and the RMS-current and
+    ripple penalties of the outputs ``y`` (layout ``Y_*``), weighted by ``k``'s ``K_W_*``.
+    :func:`control_step` subtracts the action's change and size terms from it."""
+    err = abs(v_ref - v) / k[K_V_SCALE]
+    return (-err - k[K_W_ERROR_SQ] * err * err
+            - k[K_W_ERROR_LOG] * math.log1p(abs(v_ref - v) / ERROR_LOG_SCALE)
+            - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
+            - k[K_W_RIPPLE] * (y[Y_T_MAX] - y[Y_T_MIN]) / k[K_T_SCALE])
+
+
+@njit(cache=True)
+def period_fault(v, v_fault):
+    """The fault a control period ending at vehicle speed ``v`` (m/s) ends the episode with:
+    FAULT_OVERSPEED above ``v_fault`` (m/s), FAULT_BACKWARDS below −0.2 m/s, else FAULT_NONE."""
+    if v > v_fault:
+        return FAULT_OVERSPEED
+    if v < -0.2:
+        return FAULT_BACKWARDS
+    return FAULT_NONE
+
+
+@njit(cache=True)
 def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_every, sched, ep,
                  prev, k, servo, axes, action, phys, obs):
     """One control period of one vehicle.
@@ -505,17 +529,9 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     v_ref = sched[min(step + 1, int(ep[E_MAX_STEPS])), S_V_REF]
     ep[E_ERR_INT] = k[K_INT_DECAY] * ep[E_ERR_INT] + k[K_CONTROL_DT] * (v_ref - v)
     observe(x, y, sched, ep, prev, k, obs)
-    err = abs(v_ref - v) / k[K_V_SCALE]
-    reward = (-err - k[K_W_ERROR_SQ] * err * err
-              - k[K_W_ERROR_LOG] * math.log1p(abs(v_ref - v) / ERROR_LOG_SCALE)
-              - k[K_W_I_RMS] * (y[Y_I_RMS] / k[K_I_MAX]) ** 2
-              - k[K_W_RIPPLE] * (y[Y_T_MAX] - y[Y_T_MIN]) / k[K_T_SCALE]
+    reward = (tracking_reward(k, v_ref, v, y)
               - k[K_W_CHANGE] * change - k[K_W_ACTION_SQ] * size)
-    fault = FAULT_NONE
-    if v > ep[E_V_FAULT]:
-        fault = FAULT_OVERSPEED
-    elif v < -0.2:
-        fault = FAULT_BACKWARDS
+    fault = period_fault(v, ep[E_V_FAULT])
     if fault != FAULT_NONE:
         # the worst step reward for each step left (at most FAULT_PENALTY_STEPS): ending an
         # episode by a fault must never pay, when every step's reward is ≤ 0
