@@ -457,6 +457,28 @@ def load_control_tables(path=None, plant: Plant | None = None) -> ControlTables:
     return check_table_values(tables, str(path))
 
 
+def braking_sweep(plant: Plant, speed_rpm, theta_on_deg, i_ref,
+                  theta_off_deg: float = PROPOSED_THETA_OFF_DEG, **kwargs) -> SweepResult:
+    """:func:`sweep` in the braking windows the env mirrors from the motoring ones: for each
+    θ_on (deg) of ``theta_on_deg`` the window [P − θ_off, P − θ_on) of the falling-inductance
+    half (P the period, deg), a shorter one for a larger θ_on. Axis 1 holds the motoring θ_on
+    each window mirrors (what the env's action names, with a negative i_ref); its torques are
+    negative, but a window reaching past the unaligned position (θ_on < 0) motors at low
+    current. :func:`braking_table` selects from it. Speeds in rpm, angles in degrees (θ_off of
+    the motoring window), currents in A; ``kwargs`` go to :func:`sweep`. The shipped tables'
+    ``proposed_brake`` is its θ_on = 1° (tested)."""
+    ons = np.asarray(theta_on_deg, dtype=float)
+    if ons.ndim != 1 or ons.size == 0 or not np.all(np.isfinite(ons)):
+        raise ValueError("theta_on_deg must be a non-empty 1-D array of finite values")
+    period = math.degrees(plant.params.motor.period)
+    parts = [sweep(plant, speed_rpm, (period - theta_off_deg,), i_ref, period - on, **kwargs)
+             for on in ons]
+    first = parts[0]
+    return SweepResult(first.speed_rpm, ons, first.i_ref, float(theta_off_deg),
+                       *(np.concatenate([getattr(r, f) for r in parts], axis=1)
+                         for f in ("torque", "ripple", "i_rms", "i_peak")))
+
+
 def braking_table(res: SweepResult, torque_cmd) -> TurnOnTable:
     """:func:`select_turn_on` of a braking sweep (negative torques), with the braking torques
     as magnitudes: the least-RMS-current i_ref of each braking torque command (N·m, ≥ 0)."""

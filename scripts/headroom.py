@@ -7,6 +7,7 @@ splits.
     python scripts/headroom.py --iterations 8 --scenarios ece15
     python scripts/headroom.py --bound               # results/bound.md (about 6 minutes)
     python scripts/headroom.py --serve               # results/serve.md (about 15 minutes)
+    python scripts/headroom.py --braking             # results/braking.md (seconds)
 
 For each scenario: the tuned 2-DOF controller's speed RMSE and copper loss (seed 0), the best of
 ``--iterations`` learning runs (its RMSE and copper as ratios of the controller's), and the
@@ -16,7 +17,9 @@ nothing: it reads the test split's best classical controller and the agent from
 ``results/benchmark.csv`` (``python scripts/compare_agent.py``) to put them beside it. With
 ``--serve`` the best classical controller ``lut_2dof_sa``, the shipped agent and the
 iterative-learning oracle around ``lut_2dof_sa`` run on the validation cycles (seed 0) with
-each period re-served at the angles of least copper (:mod:`agents.period_serve`).
+each period re-served at the angles of least copper (:mod:`agents.period_serve`). With
+``--braking`` the steady-state copper of the braking serve's fixed window against the best
+mirrored window over θ_on (:func:`ev_srm_env.steady_state.braking_sweep`).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ def main(argv=None) -> int:
                       help="the envelope bound on the validation and test splits instead")
     mode.add_argument("--serve", action="store_true",
                       help="the per-period angle serve on the validation cycles instead")
+    mode.add_argument("--braking", action="store_true",
+                      help="the braking window's steady-state copper over θ_on instead")
     ap.add_argument("--margin", type=float, default=0.25,
                     help="with --bound: the second column's envelope widened by this share")
     ap.add_argument("--tolerances", type=float, nargs="+", default=[0.002, 0.01],
@@ -52,6 +57,8 @@ def main(argv=None) -> int:
                          "oracle runs the last")
     ap.add_argument("--processes", type=int, default=2, help="with --serve: worker processes")
     args = ap.parse_args(argv)
+    if args.braking:
+        return write_braking(args.out)
     if args.bound:
         if not (math.isfinite(args.margin) and args.margin >= 0):
             ap.error(f"--margin must be a share ≥ 0, got {args.margin}")
@@ -306,6 +313,67 @@ def write_serve(out: Path, scenarios, tolerances, iterations: int, gain: float,
     out.mkdir(parents=True, exist_ok=True)
     (out / "serve.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out / 'serve.md'}")
+    return 0
+
+
+def write_braking(out: Path) -> int:
+    """``results/braking.md``: per motor speed and braking torque, the steady-state RMS current
+    squared (∝ copper) of the least-current braking window over the θ_on grid, as a ratio of the
+    braking serve's own window (θ_on = 1°, [35°, 59°)), and the θ_on it mirrors."""
+    import numpy as np
+
+    from ev_srm_env.params import paper_1hp_8_6
+    from ev_srm_env.plant import Plant
+    from ev_srm_env.steady_state import (
+        BRAKE_THETA_ON_DEG,
+        DEFAULT_THETA_ON_DEG,
+        braking_sweep,
+        braking_table,
+        currents_to_limit,
+    )
+
+    start = time.perf_counter()
+    plant = Plant(paper_1hp_8_6())
+    speeds = (50.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+    torques = (0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
+    res = braking_sweep(plant, speeds, DEFAULT_THETA_ON_DEG,
+                        currents_to_limit(plant.params.converter.i_max))
+    fixed = DEFAULT_THETA_ON_DEG.index(BRAKE_THETA_ON_DEG)
+    every = braking_table(res, (0.0, *torques))  # the least current over all windows
+    own = braking_table(res._replace(theta_on_deg=res.theta_on_deg[fixed:fixed + 1],
+                                     **{f: getattr(res, f)[:, fixed:fixed + 1]
+                                        for f in ("torque", "ripple", "i_rms", "i_peak")}),
+                        (0.0, *torques))
+    lines = [
+        "# The braking window: does the braking serve's fixed θ_on cost copper?",
+        "",
+        f"`python scripts/headroom.py --braking` ({time.perf_counter() - start:.0f} s), "
+        "`ev_srm_env.steady_state.braking_sweep` on `paper_1hp_8_6`: steady state (one period "
+        "settled, one measured) in the mirrored windows [35°, 60° − θ_on) for θ_on −15°…10°. "
+        "Each cell: the RMS current squared (∝ copper) of the least-current window for that "
+        "braking torque, as a ratio of the braking serve's own window (θ_on = 1°, [35°, 59°)), "
+        "and the θ_on it mirrors; – where the serve's window cannot brake that hard.",
+        "",
+        "| motor speed (rpm) | " + " | ".join(f"{t:g} N·m" for t in torques) + " |",
+        "|---|" + "---|" * len(torques),
+    ]
+    ratios = []
+    for s, speed in enumerate(speeds):
+        cells = []
+        for k, torque in enumerate(torques, start=1):
+            if own.torque[s, k] < torque - 1e-9:
+                cells.append("–")
+                continue
+            ratio = (every.i_rms[s, k] / own.i_rms[s, k]) ** 2
+            ratios.append(ratio)
+            cells.append(f"×{ratio:.3f} ({every.theta_on_deg[s, k]:+g}°)")
+        lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
+    lines += ["", f"Over the {len(ratios)} cells: ×{min(ratios):.3f}–{max(ratios):.3f}, median "
+              f"×{float(np.median(ratios)):.3f}."]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "braking.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines[-len(speeds) - 4:]))
+    print(f"wrote {out / 'braking.md'}")
     return 0
 
 

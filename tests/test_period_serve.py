@@ -111,7 +111,8 @@ def test_the_script_refuses_a_test_scenario_and_bad_serve_arguments(capsys):
     for argv, message in ((["--serve", "--scenarios", "udds"], "validation scenarios"),
                           (["--serve", "--tolerances", "-1"], "--tolerances"),
                           (["--serve", "--processes", "0"], "--processes"),
-                          (["--serve", "--bound"], "not allowed with")):
+                          (["--serve", "--bound"], "not allowed with"),
+                          (["--serve", "--braking"], "not allowed with")):
         with pytest.raises(SystemExit) as stop:
             module.main(argv)
         assert stop.value.code == 2

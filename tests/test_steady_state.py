@@ -57,3 +57,37 @@ def test_sweep_shapes_physics_and_bad_grids(plant):
         sweep(plant, [100.0], [1.0], [2.0], 80.0)
     with pytest.raises(ValueError, match="i_ref"):
         sweep(plant, [100.0], [1.0], [7.0], 16.0)
+
+
+@pytest.mark.slow
+def test_the_braking_sweep_is_the_tables_braking_window_and_a_shorter_one_brakes_on_less():
+    """:func:`braking_sweep` at θ_on = 1° is the shipped tables' braking sweep [35°, 59°); at
+    400 rpm a braking torque of 0.5 N·m takes at least 10 % less i_rms² in a shorter mirrored
+    window (a larger θ_on: the current stops before the inductance has fallen, where a braking
+    ampere gives less torque)."""
+    from ev_srm_env.params import paper_1hp_8_6
+    from ev_srm_env.steady_state import (
+        DEFAULT_THETA_ON_DEG,
+        braking_sweep,
+        braking_table,
+        load_control_tables,
+    )
+
+    bench = Plant(paper_1hp_8_6())
+    shipped = load_control_tables(plant=bench).proposed_brake
+    mine = braking_sweep(bench, shipped.speed_rpm, [1.0], shipped.i_ref)
+    for field in ("torque", "i_rms", "i_peak"):
+        np.testing.assert_allclose(getattr(mine, field), getattr(shipped, field), rtol=1e-9,
+                                   atol=1e-12)
+    res = braking_sweep(bench, [400.0], DEFAULT_THETA_ON_DEG, shipped.i_ref)
+    assert res.theta_on_deg.tolist() == list(DEFAULT_THETA_ON_DEG)
+    assert np.all(res.torque[:, DEFAULT_THETA_ON_DEG.index(1.0):] <= 0)  # windows up to 59°
+    best = braking_table(res, [0.0, 0.5])
+    own = braking_table(braking_sweep(bench, [400.0], [1.0], shipped.i_ref), [0.0, 0.5])
+    assert best.torque[0, 1] == pytest.approx(0.5) == own.torque[0, 1]
+    assert best.theta_on_deg[0, 1] > 1.0
+    assert best.i_rms[0, 1] ** 2 < 0.9 * own.i_rms[0, 1] ** 2
+    with pytest.raises(ValueError, match="theta_on_deg"):
+        braking_sweep(bench, [400.0], [], shipped.i_ref)
+    with pytest.raises(ValueError, match="theta_off_deg"):
+        braking_sweep(bench, [400.0], [-40.0], shipped.i_ref)
