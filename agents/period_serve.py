@@ -71,6 +71,8 @@ class Serve(NamedTuple):
     """The next period's mean torque with no current (N·m): the flux the serve leaves."""
     e_cu: float
     """Copper loss over the period and its tail (J)."""
+    v: float
+    """The vehicle speed at the period's end (m/s), before the tail."""
 
 
 class PeriodServe(gym.Wrapper):
@@ -147,8 +149,7 @@ class PeriodServe(gym.Wrapper):
         period, i_max = base.plant.params.motor.period, base.i_max
         v_fault = float(base._ep[L.E_V_FAULT])
         best, target = table, table.t_e_mean
-        fault = period_fault(self._run(x0, row, table.theta_on, table.theta_off, table.i_ref,
-                                       faults, False)[3], v_fault)
+        fault = period_fault(table.v, v_fault)
         rel, eps = TORQUE_TOLERANCE
         off = math.radians(theta_off_deg)
         for on_deg in self.theta_on_deg:
@@ -169,7 +170,7 @@ class PeriodServe(gym.Wrapper):
                 if (abs(t - target) <= rel * abs(target) + eps
                         and abs(tail - table.tail) <= self.tail_tolerance and e_cu < best.e_cu
                         and period_fault(v, v_fault) == fault):
-                    best = Serve(start, stop, i_ref, t, tail, e_cu)
+                    best = Serve(start, stop, i_ref, t, tail, e_cu, v)
         return best
 
     def step(self, action):
@@ -191,8 +192,8 @@ class PeriodServe(gym.Wrapper):
         braking = bool(base._phys[L.A_I_REF] < 0.0)
         start, stop, i_ref = (float(applied[j]) for j in (L.C_THETA_ON, L.C_THETA_OFF,
                                                           L.C_I_REF))
-        t, e_cu, tail, _ = self._run(x0, row, start, stop, i_ref, faults, True)
-        table = Serve(start, stop, i_ref, t, tail, e_cu)
+        t, e_cu, tail, v = self._run(x0, row, start, stop, i_ref, faults, True)
+        table = Serve(start, stop, i_ref, t, tail, e_cu, v)
         chosen = self.choose(x0, row, table, faults, braking, float(base._phys[L.A_THETA_OFF]))
         if chosen is table:  # the env's own step stands
             plant.state[:] = x1

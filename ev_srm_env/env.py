@@ -14,7 +14,14 @@ from gymnasium import spaces
 from . import _validate as V
 from ._validate import MAX_DURATION_S, ArgumentTypeError
 from .kernels import layout as L
-from .kernels.control import at_standstill, control_step, observe, serve_torque_action, to_physical
+from .kernels.control import (
+    action_gated,
+    at_standstill,
+    control_step,
+    observe,
+    serve_torque_action,
+    to_physical,
+)
 from .magnetics import MagneticTables
 from .params import DEFAULT_PRESET, PRESETS, PlantParams, get_preset
 from .plant import Plant
@@ -590,7 +597,7 @@ class EVSRMEnv(gym.Env):
         this step on a copy, so a conversion changes nothing)."""
         phys = np.zeros(L.N_PHYSICAL)
         a = np.clip(self._check_action(action), -1.0, 1.0)
-        if not self.torque_correction_standstill and self.standstill:
+        if action_gated(self._k, self.plant.state, self._schedule, self._row):
             a[:] = 0.0  # as the control step: no correction at standstill
         if self.action_mode == "torque":  # the control step's own serve, at the present step
             # on a copy of the episode variables: a conversion does not advance the estimate

@@ -448,6 +448,13 @@ def at_standstill(x, sched, step):
 
 
 @njit(cache=True)
+def action_gated(k, x, sched, step):
+    """Whether the control step ignores the action in schedule row ``step`` (the action taken
+    as 0): with ``k[K_STANDSTILL_OFF]``, at standstill (:func:`at_standstill`)."""
+    return k[K_STANDSTILL_OFF] > 0.0 and at_standstill(x, sched, step)
+
+
+@njit(cache=True)
 def tracking_reward(k, v_ref, v, y):
     """The step reward's terms of the period's outcome: −|v_ref − v|/v_scale (speeds m/s at the
     step's end), the optional squared and logarithmic error terms and the RMS-current and
@@ -493,7 +500,7 @@ def control_step(x, c, p, i_table, t_table, grid, dt, n_sub, y, trace, trace_eve
     change = 0.0
     size = 0.0
     step = int(ep[E_STEP])  # the schedule in force during this step: its start time
-    off = k[K_STANDSTILL_OFF] > 0.0 and at_standstill(x, sched, step)
+    off = action_gated(k, x, sched, step)
     for j in range(n_act):
         a = 0.0 if off else min(max(action[j], -1.0), 1.0)
         change += (a - prev[j]) ** 2
